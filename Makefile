@@ -1,0 +1,40 @@
+# prunebot: `make demo` runs the main job, `make test` installs and checks everything, `make bench`
+# runs the benchmarks. All three create or reuse the virtual environment in $(VENV).
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.prunebot-installed
+BENCH_OUT ?= benchmarks/results
+BENCH_N ?= 10000
+
+.PHONY: venv demo test lint bench clean
+
+venv: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/prunebot ik-demo --robot ur5
+	$(BIN)/prunebot ik-demo --robot panda
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	$(BIN)/mypy prunebot
+
+test: lint
+	$(BIN)/pytest -q
+
+bench: $(STAMP)
+	mkdir -p $(BENCH_OUT)
+	$(BIN)/python -m benchmarks.ik --robot ur5 --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_ur5.json
+	$(BIN)/python -m benchmarks.ik --robot ur5 --frame tool0 --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_ur5_tool0.json
+	$(BIN)/python -m benchmarks.ik --robot panda --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_panda.json
+	$(BIN)/python -m benchmarks.ik --robot panda --frame panda_link8 --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_panda_link8.json
+
+clean:
+	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache

@@ -1,0 +1,62 @@
+"""The `prunebot` command line. Each command is a thin wrapper over a library function.
+
+Commands live beside the code they drive (`prunebot/<stage>/cli.py`) and are registered here.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+
+import click
+import typer
+
+from prunebot.errors import PrunebotError
+from prunebot.planning import cli as planning_cli
+
+app = typer.Typer(
+    name="prunebot",
+    help="Robotic grapevine winter pruning: perception, cut planning and validation.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+
+@app.callback()
+def _configure(
+    verbose: bool = typer.Option(False, "--verbose", "-v", help="Log debug messages."),
+) -> None:
+    logging.basicConfig(
+        level=logging.DEBUG if verbose else logging.INFO,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+
+
+planning_cli.register(app)
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the command line on `argv` and return the exit status.
+
+    A `PrunebotError` becomes a one-line message on stderr and status 2; usage errors are shown
+    as click shows them.
+    """
+    try:
+        app(args=argv, prog_name="prunebot", standalone_mode=False)
+    except PrunebotError as exc:
+        typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
+        return 2
+    except click.exceptions.Exit as exc:
+        return int(exc.exit_code)
+    except click.ClickException as exc:
+        exc.show()
+        return exc.exit_code
+    except click.exceptions.Abort:
+        return 1
+    return 0
+
+
+def main() -> None:
+    """Entry point of the console script."""
+    sys.exit(run())

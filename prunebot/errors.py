@@ -1,0 +1,65 @@
+"""The error hierarchy: every misuse or bad input raises a subclass of `PrunebotError`.
+
+Messages say what was wrong and what exists or was expected, so a user can fix the input without
+reading a traceback. A cut that cannot be reached is not an error: it is a result with a reason.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class PrunebotError(Exception):
+    """Root of every error prunebot raises on purpose."""
+
+
+class ConfigError(PrunebotError):
+    """A settings or description file (YAML, JSON) is malformed, has unknown keys or bad values."""
+
+
+class AssetNotFoundError(PrunebotError):
+    """A file the input names (URDF, mesh, robot description) does not exist."""
+
+
+class DependencyError(PrunebotError):
+    """A package prunebot needs is missing or unusable."""
+
+
+class NotFoundError(PrunebotError):
+    """A name (frame, joint, robot, solver) that does not exist among those available."""
+
+    def __init__(self, kind: str, name: str, available: Iterable[str], *, where: str = "") -> None:
+        self.kind = kind
+        self.name = name
+        self.available = sorted(available)
+        location = f" in {where}" if where else ""
+        super().__init__(
+            f"{kind} {name!r} does not exist{location}; available: {format_names(self.available)}"
+        )
+
+
+class FrameNotFoundError(NotFoundError):
+    """A frame name that is not in the kinematic model."""
+
+    def __init__(self, name: str, available: Iterable[str], *, where: str = "") -> None:
+        super().__init__("frame", name, available, where=where)
+
+
+class JointNotFoundError(NotFoundError):
+    """A joint name that is not in the kinematic model."""
+
+    def __init__(self, name: str, available: Iterable[str], *, where: str = "") -> None:
+        super().__init__("joint", name, available, where=where)
+
+
+class InvalidInputError(PrunebotError):
+    """An argument with the wrong shape, type or value (a programming error by the caller)."""
+
+
+def format_names(names: Iterable[str], *, limit: int = 40) -> str:
+    """Join names for a message, eliding the tail of long lists."""
+    listed = list(names)
+    if not listed:
+        return "(none)"
+    shown = ", ".join(listed[:limit])
+    return shown if len(listed) <= limit else f"{shown}, ... ({len(listed) - limit} more)"

@@ -1,0 +1,1 @@
+"""Planning: the robot model, inverse kinematics and (later) cut ordering, transits and timing."""

@@ -8,7 +8,6 @@ from __future__ import annotations
 import logging
 import sys
 
-import click
 import typer
 
 from prunebot.errors import PrunebotError
@@ -40,20 +39,16 @@ def run(argv: list[str] | None = None) -> int:
     """Run the command line on `argv` and return the exit status.
 
     A `PrunebotError` becomes a one-line message on stderr and status 2; usage errors are shown
-    as click shows them.
+    by Typer with status 2 as well.
     """
     try:
-        app(args=argv, prog_name="prunebot", standalone_mode=False)
+        app(args=argv, prog_name="prunebot")
     except PrunebotError as exc:
         typer.secho(f"error: {exc}", fg=typer.colors.RED, err=True)
         return 2
-    except click.exceptions.Exit as exc:
-        return int(exc.exit_code)
-    except click.ClickException as exc:
-        exc.show()
-        return exc.exit_code
-    except click.exceptions.Abort:
-        return 1
+    except SystemExit as exc:
+        # Typer exits on its own after --help, a usage error or a normal return.
+        return exc.code if isinstance(exc.code, int) else (0 if exc.code is None else 1)
     return 0
 
 

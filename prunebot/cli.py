@@ -11,6 +11,7 @@ import sys
 import typer
 
 from prunebot.errors import PrunebotError
+from prunebot.perception import cli as perception_cli
 from prunebot.planning import cli as planning_cli
 
 app = typer.Typer(
@@ -32,6 +33,7 @@ def _configure(
     )
 
 
+perception_cli.register(app)
 planning_cli.register(app)
 
 

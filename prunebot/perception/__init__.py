@@ -1,0 +1,1 @@
+"""Perception: segmentations, the 2D plant graph and potential pruning points."""

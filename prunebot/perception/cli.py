@@ -1,0 +1,9 @@
+"""Perception commands of the `prunebot` CLI."""
+
+from __future__ import annotations
+
+import typer
+
+
+def register(app: typer.Typer) -> None:
+    """Add the perception commands to `app`."""

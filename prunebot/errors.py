@@ -63,3 +63,26 @@ def format_names(names: Iterable[str], *, limit: int = 40) -> str:
         return "(none)"
     shown = ", ".join(listed[:limit])
     return shown if len(listed) <= limit else f"{shown}, ... ({len(listed) - limit} more)"
+
+
+class PerceptionError(PrunebotError):
+    """Perception input (a segmentation, a COCO file, an image) that cannot be used as given."""
+
+
+class CocoFormatError(PerceptionError, ConfigError):
+    """A COCO annotation or results file is malformed; the message names the entry and field."""
+
+
+class UnknownCategoryError(NotFoundError, PerceptionError):
+    """A category name (or id) that maps to none of the perception classes."""
+
+    def __init__(self, name: str, available: Iterable[str], *, where: str = "") -> None:
+        super().__init__("category", name, available, where=where)
+
+
+class SegmentationError(PerceptionError, InvalidInputError):
+    """An instance with a malformed field (bbox, score, mask, duplicate id); names the instance."""
+
+
+class OutputPathError(PerceptionError, InvalidInputError):
+    """An output path that would overwrite an input file or another output."""

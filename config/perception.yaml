@@ -1,0 +1,37 @@
+# Perception settings: segmentation -> plant graph -> pruning points.
+# Loaded by prunebot.perception.settings.load_perception_settings; unknown keys are errors.
+version: 1
+
+coco:
+  # COCO category name -> class (cordon | cane | node). Case-insensitive; "_" and "-" read as spaces.
+  category_names:
+    main cordon: cordon
+    cordon: cordon
+    cane: cane
+    node: node
+  # For a COCO results file (a bare list of detections, no category names): category id -> class.
+  result_category_ids:
+    1: cordon
+    2: cane
+    3: node
+  # error | ignore: what to do with a category that maps to no class.
+  unknown_categories: error
+
+# Minimum detector score kept per class (ground truth has score 1).
+score_thresholds:
+  cordon: 0.5
+  cane: 0.5
+  node: 0.5
+
+# Algorithm 1 of the paper (connections between masks).
+connections:
+  dilation: 5     # side of the square dilation kernel [px]
+  max_iter: 10    # tries per mask: the first undilated, then one more dilation each
+  n: 3            # vertical slots; the overlap must lie in the bottom one
+
+checks:
+  bbox_mask_min_iou: 0.5   # report boxes that disagree with their masks below this IoU
+
+pruning:
+  policy: spur        # spur pruning: cut just above the last kept node
+  nodes_to_keep: 2

@@ -1,0 +1,117 @@
+"""Perception settings (config/perception.yaml), validated into typed objects."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+
+from prunebot.perception.categories import Category
+from prunebot.resources import config_dir
+from prunebot.settings import Settings, load_settings
+
+
+def _default_category_names() -> dict[str, Category]:
+    return {
+        "main cordon": Category.CORDON,
+        "cordon": Category.CORDON,
+        "cane": Category.CANE,
+        "node": Category.NODE,
+    }
+
+
+def _default_result_ids() -> dict[int, Category]:
+    return {1: Category.CORDON, 2: Category.CANE, 3: Category.NODE}
+
+
+class CocoSettings(Settings):
+    """How COCO categories map onto the perception classes.
+
+    Attributes:
+        category_names: COCO category name -> class. Names match case-insensitively, with `_`
+            and `-` read as spaces.
+        result_category_ids: category id -> class, used for a results file (a bare list of
+            detections), which carries no category names.
+        unknown_categories: `error` raises on a category that maps to no class; `ignore` drops
+            its annotations (and says so in the log).
+
+    """
+
+    category_names: dict[str, Category] = Field(default_factory=_default_category_names)
+    result_category_ids: dict[int, Category] = Field(default_factory=_default_result_ids)
+    unknown_categories: Literal["error", "ignore"] = "error"
+
+
+class ScoreThresholds(Settings):
+    """Minimum detector score kept, per class (instances below are dropped and reported)."""
+
+    cordon: float = Field(0.5, ge=0.0, le=1.0)
+    cane: float = Field(0.5, ge=0.0, le=1.0)
+    node: float = Field(0.5, ge=0.0, le=1.0)
+
+    def for_category(self, category: Category) -> float:
+        """Return the threshold of one class."""
+        value: float = getattr(self, category.value)
+        return value
+
+
+class ConnectionSettings(Settings):
+    """Parameters of Algorithm 1 (connections between two groups of masks).
+
+    Attributes:
+        dilation: side of the square dilation kernel [px].
+        max_iter: tries per mask (the first without dilation, each later one dilates once more).
+        n: the mask's vertical extent is split into `n` slots; a connection is accepted only when
+            the overlap's centroid lies in the bottom one.
+
+    """
+
+    dilation: int = Field(5, ge=1, le=101)
+    max_iter: int = Field(10, ge=1, le=1000)
+    n: int = Field(3, ge=1, le=1000)
+
+
+class CheckSettings(Settings):
+    """Input checks that report problems without stopping.
+
+    Attributes:
+        bbox_mask_min_iou: a box whose IoU with its mask's tight box is below this is reported.
+
+    """
+
+    bbox_mask_min_iou: float = Field(0.5, ge=0.0, le=1.0)
+
+
+class PruningSettings(Settings):
+    """Which pruning policy selects the cuts among the potential pruning points.
+
+    Attributes:
+        policy: name of the policy (`spur`: spur pruning).
+        nodes_to_keep: nodes (buds) kept on each cane; the cut goes just above the last kept one.
+
+    """
+
+    policy: Literal["spur"] = "spur"
+    nodes_to_keep: int = Field(2, ge=1, le=100)
+
+
+class PerceptionSettings(Settings):
+    """Everything perception reads from config/perception.yaml."""
+
+    version: Literal[1] = 1
+    coco: CocoSettings = Field(default_factory=CocoSettings)
+    score_thresholds: ScoreThresholds = Field(default_factory=ScoreThresholds)
+    connections: ConnectionSettings = Field(default_factory=ConnectionSettings)
+    checks: CheckSettings = Field(default_factory=CheckSettings)
+    pruning: PruningSettings = Field(default_factory=PruningSettings)
+
+
+def default_settings_path() -> Path:
+    """Return the path of the shipped config/perception.yaml."""
+    return config_dir() / "perception.yaml"
+
+
+def load_perception_settings(path: Path | None = None) -> PerceptionSettings:
+    """Load perception settings from `path` (the shipped defaults when None)."""
+    return load_settings(PerceptionSettings, path or default_settings_path())

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from prunebot.perception.segmentation import BoolArray
 
@@ -35,28 +36,35 @@ class MaskGeometry:
 
 def measure_mask(array: BoolArray, *, x0: int = 0, y0: int = 0) -> MaskGeometry:
     """Measure the nonzero pixels of `array` whose pixel (0, 0) is image pixel (x0, y0)."""
-    ys, xs = np.nonzero(array)
-    count = int(ys.size)
+    pixels = array.view(np.uint8)
+    count, sum_x, sum_y = pixel_sums(pixels, x0=x0, y0=y0)
     if count == 0:
         return MaskGeometry((float("nan"), float("nan")), (float("nan"), float("nan")), 0, 0.0)
-    sum_x = int(xs.sum(dtype=np.int64)) + x0 * count
-    sum_y = int(ys.sum(dtype=np.int64)) + y0 * count
-    bottom_row = int(ys[-1])
-    bottom_cols = xs[ys == bottom_row]
-    bottom_x = (
-        int(bottom_cols.sum(dtype=np.int64)) + x0 * int(bottom_cols.size)
-    ) / bottom_cols.size
+    _, top, _, rows = cv2.boundingRect(pixels)
+    bottom = top + rows - 1
+    bottom_cols = np.flatnonzero(array[bottom])
+    bottom_x = (int(bottom_cols.sum()) + x0 * int(bottom_cols.size)) / bottom_cols.size
     return MaskGeometry(
         center_xy=(sum_x / count, sum_y / count),
-        bottom_xy=(bottom_x, float(bottom_row + y0)),
+        bottom_xy=(bottom_x, float(y0 + bottom)),
         area_px=count,
-        thickness_px=thickness_px(array, count),
+        thickness_px=thickness_px(pixels, count),
     )
 
 
-def thickness_px(array: BoolArray, area_px: int) -> float:
+def pixel_sums(pixels: NDArray[np.uint8], *, x0: int = 0, y0: int = 0) -> tuple[int, int, int]:
+    """Count, sum of x and sum of y of the pixels equal to 1 (values 0 or 1 only) [px]."""
+    per_row = cv2.reduce(pixels, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
+    per_col = cv2.reduce(pixels, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel().astype(np.int64)
+    count = int(per_row.sum())
+    rows = np.arange(y0, y0 + pixels.shape[0], dtype=np.int64)
+    cols = np.arange(x0, x0 + pixels.shape[1], dtype=np.int64)
+    return count, int(per_col @ cols), int(per_row @ rows)
+
+
+def thickness_px(array: NDArray[np.uint8] | BoolArray, area_px: int) -> float:
     """Mean width of a mask, 2 * area / perimeter [px] (contours traced on a zero-padded copy)."""
-    padded = np.pad(array.astype(np.uint8), 1)
+    padded = cv2.copyMakeBorder(array.view(np.uint8), 1, 1, 1, 1, cv2.BORDER_CONSTANT, value=0)
     contours, _ = cv2.findContours(padded, cv2.RETR_LIST, cv2.CHAIN_APPROX_NONE)
     perimeter = 0.0
     for contour in contours:

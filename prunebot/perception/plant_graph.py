@@ -28,7 +28,7 @@ from prunebot.perception.categories import (
 )
 from prunebot.perception.instance_checks import PreparedInstances, prepare_instances
 from prunebot.perception.issues import Issue, IssueCode
-from prunebot.perception.mask_geometry import MaskGeometry, measure_mask
+from prunebot.perception.mask_geometry import MaskGeometry, measure_mask, pixel_sums
 from prunebot.perception.segmentation import CroppedMask, Instance, Segmentation
 from prunebot.perception.settings import ConnectionSettings, PerceptionSettings
 
@@ -406,24 +406,29 @@ def _make_item(
 
 
 class _LabelCanvas:
-    """A full-frame label image of one group: pixel = 1 + index of the item painted there.
+    """A full-frame label image of one group: pixel = 1 + the item's position in `members`.
 
-    Items are painted in the group's order, so where masks overlap the later one wins. Painting
-    a new group clears only the boxes the previous one used.
+    Positions follow ascending id, and where masks overlap the larger label stays, which is
+    what painting the group in id order gives; so members can be added in any order, round by
+    round, without repainting.
     """
 
-    def __init__(self, width: int, height: int) -> None:
-        self.labels: NDArray[np.int32] = np.zeros((height, width), dtype=np.int32)
-        self._painted: list[tuple[int, int, int, int]] = []
+    def __init__(self, width: int, height: int, members: Sequence[Instance]) -> None:
+        self.members = tuple(members)
+        dtype = np.uint8 if len(self.members) < 255 else np.int32
+        self.labels: NDArray[np.integer[Any]] = np.zeros((height, width), dtype=dtype)
+        self._label_of = {inst.id: index + 1 for index, inst in enumerate(self.members)}
 
-    def paint(self, group: Sequence[Instance]) -> None:
-        for x0, y0, x1, y1 in self._painted:
-            self.labels[y0:y1, x0:x1] = 0
-        self._painted = []
-        for index, inst in enumerate(group):
-            m = inst.mask
-            self.labels[m.y0 : m.y1, m.x0 : m.x1][m.array] = index + 1
-            self._painted.append((m.x0, m.y0, m.x1, m.y1))
+    def add(self, inst: Instance) -> None:
+        """Paint one member."""
+        label = self._label_of[inst.id]
+        m = inst.mask
+        window = self.labels[m.y0 : m.y1, m.x0 : m.x1]
+        np.putmask(window, m.array & (window < label), label)
+
+    def member(self, label: int) -> Instance:
+        """Return the member painted with `label`."""
+        return self.members[label - 1]
 
 
 class _Connector:
@@ -435,10 +440,8 @@ class _Connector:
         self.kernel = np.ones((params.dilation, params.dilation), dtype=np.uint8)
         self.pad = (params.max_iter - 1) * (params.dilation // 2)
 
-    def connect(
-        self, mask: CroppedMask, canvas: _LabelCanvas, group: Sequence[Instance]
-    ) -> ConnectionAttempt:
-        """Try to connect `mask` (tight, inside the image) to an item of `group`.
+    def connect(self, mask: CroppedMask, canvas: _LabelCanvas) -> ConnectionAttempt:
+        """Try to connect `mask` (tight, inside the image) to an item painted on `canvas`.
 
         "The lowest correspondence" of the paper is read as the group item whose overlap with
         the (dilated) mask reaches lowest in the image (largest y), since canes grow upwards
@@ -447,30 +450,33 @@ class _Connector:
         wx0, wy0 = max(mask.x0 - self.pad, 0), max(mask.y0 - self.pad, 0)
         wx1, wy1 = min(mask.x1 + self.pad, self.width), min(mask.y1 + self.pad, self.height)
         labels = canvas.labels[wy0:wy1, wx0:wx1]
-        if not labels.any():
+        # Overlaps can only lie where group A has pixels: work inside their box.
+        rx0, ry0, rw, rh = cv2.boundingRect((labels != 0).view(np.uint8))
+        if rw == 0:
             return ConnectionAttempt(Outcome.NO_CONTACT)
+        sub_labels = labels[ry0 : ry0 + rh, rx0 : rx0 + rw]
+        in_group = (sub_labels != 0).view(np.uint8)
         grown = np.zeros(labels.shape, dtype=np.uint8)
         grown[mask.y0 - wy0 : mask.y1 - wy0, mask.x0 - wx0 : mask.x1 - wx0] = mask.array
-        in_group = labels != 0
         touched = False
         for iteration in range(self.params.max_iter):
             if iteration:
                 grown = np.asarray(cv2.dilate(grown, self.kernel), dtype=np.uint8)
-            ys, xs = np.nonzero((grown != 0) & in_group)
-            if ys.size == 0:
+            hit = cv2.bitwise_and(grown[ry0 : ry0 + rh, rx0 : rx0 + rw], in_group)
+            _, hy, hw, hh = cv2.boundingRect(hit)
+            if hw == 0:
                 continue
             touched = True
-            lowest_row = ys[-1]
-            on_row = ys == lowest_row
-            label = int(labels[lowest_row, xs[on_row]].min())
-            chosen = labels[ys, xs] == label
-            count = int(np.count_nonzero(chosen))
-            sum_y = int(ys[chosen].sum(dtype=np.int64)) + wy0 * count
+            lowest_row = hy + hh - 1
+            label = int(sub_labels[lowest_row][hit[lowest_row] != 0].min())
+            chosen = np.asarray(
+                cv2.bitwise_and(hit, (sub_labels == label).view(np.uint8)), dtype=np.uint8
+            )
+            count, sum_x, sum_y = pixel_sums(chosen, x0=wx0 + rx0, y0=wy0 + ry0)
             if bottom_slot_accepts(sum_y, count, mask.y0, mask.height, self.params.n):
-                sum_x = int(xs[chosen].sum(dtype=np.int64)) + wx0 * count
                 return ConnectionAttempt(
                     Outcome.CONNECTED,
-                    parent_id=group[label - 1].id,
+                    parent_id=canvas.member(label).id,
                     attach_xy=(sum_x / count, sum_y / count),
                     iteration=iteration,
                 )
@@ -494,22 +500,22 @@ def build_plant_graph(
 def find_connections(prepared: PreparedInstances, params: ConnectionSettings) -> GraphConnections:
     """All connections and shape measures of the prepared instances, on cropped masks."""
     width, height = prepared.image_size_wh
-    canvas = _LabelCanvas(width, height)
     connector = _Connector(width, height, params)
-    canvas.paint(prepared.cordons)
-    attempts = {c.id: connector.connect(c.mask, canvas, prepared.cordons) for c in prepared.canes}
+    cordons = _LabelCanvas(width, height, prepared.cordons)
+    for cordon in prepared.cordons:
+        cordons.add(cordon)
+    attempts = {c.id: connector.connect(c.mask, cordons) for c in prepared.canes}
     cane_pass = {i: EdgeKind.CORDON_CANE for i, a in attempts.items() if a.connected}
+    canes = _LabelCanvas(width, height, prepared.canes)
+    newly = [c for c in prepared.canes if attempts[c.id].connected]
     remaining = [c for c in prepared.canes if not attempts[c.id].connected]
-    while remaining and len(remaining) < len(prepared.canes):
-        connected = [c for c in prepared.canes if attempts[c.id].connected]
-        canvas.paint(connected)
+    # Cane -> cane rounds: A = canes connected so far (painted), B = the others.
+    while newly and remaining:
+        for cane in newly:
+            canes.add(cane)
         for cane in remaining:
-            attempts[cane.id] = attempts[cane.id].merged(
-                connector.connect(cane.mask, canvas, connected)
-            )
+            attempts[cane.id] = attempts[cane.id].merged(connector.connect(cane.mask, canes))
         newly = [c for c in remaining if attempts[c.id].connected]
-        if not newly:
-            break
         cane_pass.update({c.id: EdgeKind.CANE_CANE for c in newly})
         remaining = [c for c in remaining if not attempts[c.id].connected]
     return GraphConnections(

@@ -98,12 +98,21 @@ class CroppedMask:
 
     def clipped(self, width: int, height: int) -> CroppedMask:
         """Return the pixels that lie inside an image of `width` x `height`, in their tight box."""
+        inside = self.x0 >= 0 and self.y0 >= 0 and self.x1 <= width and self.y1 <= height
+        if inside and self._is_tight():
+            return self
         cx0, cy0 = max(self.x0, 0), max(self.y0, 0)
         cx1, cy1 = min(self.x1, width), min(self.y1, height)
         if cx1 <= cx0 or cy1 <= cy0:
             return CroppedMask.empty()
         sub = self.array[cy0 - self.y0 : cy1 - self.y0, cx0 - self.x0 : cx1 - self.x0]
         return CroppedMask.from_full(sub, x0=cx0, y0=cy0)
+
+    def _is_tight(self) -> bool:
+        a = self.array
+        if a.size == 0:
+            return False
+        return bool(a[0].any() and a[-1].any() and a[:, 0].any() and a[:, -1].any())
 
     def to_full(self, width: int, height: int) -> BoolArray:
         """Return the mask as a full-frame array (height, width); off-image pixels dropped."""

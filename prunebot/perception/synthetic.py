@@ -32,6 +32,7 @@ class SceneSpec:
         n_cordons: 1 (one band) or 2 (two arms of a bilateral cordon).
         downward_fraction: share of cordon canes that hang downwards.
         child_fraction: share of canes that grow from another cane.
+
     """
 
     width: int = 1920
@@ -106,7 +107,7 @@ def _cordon_lines(spec: SceneSpec, rng: np.random.Generator) -> list[Polyline]:
 
 
 def _point_along(line: Polyline, fraction: float) -> tuple[float, float]:
-    """The point at `fraction` of the polyline's length."""
+    """Return the point at `fraction` of the polyline's length."""
     steps = np.hypot(*np.diff(line, axis=0).T)
     cumulative = np.concatenate([[0.0], np.cumsum(steps)])
     target = fraction * cumulative[-1]

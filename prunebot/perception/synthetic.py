@@ -61,7 +61,7 @@ def generate_vine_scene(spec: SceneSpec) -> Segmentation:
             _polyline_instance(len(instances), Category.CORDON, line, cordon_thickness, rng)
         )
     rest = spec.n_instances - spec.n_cordons
-    n_canes = max(1, round(rest * 0.35))
+    n_canes = max(1, round(rest * 0.25))
     n_nodes = rest - n_canes
     cane_lines: list[Polyline] = []
     cane_thickness = max(2, round(12 * scale))

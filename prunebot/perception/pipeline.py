@@ -1,0 +1,92 @@
+"""Segmentation -> plant graph -> pruning points -> selected cuts, as one named result."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from prunebot.errors import NotFoundError
+from prunebot.perception.plant_graph import PlantGraph, build_plant_graph
+from prunebot.perception.plant_graph_literal import (
+    build_plant_graph_literal,
+    find_pruning_points_literal,
+)
+from prunebot.perception.pruning_points import PruningPoint, find_pruning_points
+from prunebot.perception.pruning_policy import PruningSelection, policy_from_settings
+from prunebot.perception.segmentation import Segmentation
+from prunebot.perception.settings import PerceptionSettings
+
+SCHEMA = "prunebot.perception.points/1"
+
+
+@dataclass(frozen=True)
+class Implementation:
+    """A way to build the graph and its potential pruning points."""
+
+    build_graph: Callable[[Segmentation, PerceptionSettings], PlantGraph]
+    find_points: Callable[[PlantGraph], tuple[PruningPoint, ...]]
+
+
+def _find_points_fast(graph: PlantGraph) -> tuple[PruningPoint, ...]:
+    return find_pruning_points(graph)
+
+
+#: `fast` (crops, used by default) and `literal` (the paper step by step on full frames).
+IMPLEMENTATIONS: dict[str, Implementation] = {
+    "fast": Implementation(build_plant_graph, _find_points_fast),
+    "literal": Implementation(build_plant_graph_literal, find_pruning_points_literal),
+}
+
+
+@dataclass(frozen=True)
+class PerceptionResult:
+    """The output of perception for one image.
+
+    Attributes:
+        segmentation: the input.
+        graph: the plant graph.
+        selection: every potential pruning point, marked selected or not with a reason, and
+            one decision per cane.
+        settings: the settings used.
+
+    """
+
+    segmentation: Segmentation
+    graph: PlantGraph
+    selection: PruningSelection
+    settings: PerceptionSettings
+
+    def to_dict(self, *, include_masks: bool = True) -> dict[str, Any]:
+        """Return the points.json document (schema in docs/perception.md)."""
+        width, height = self.segmentation.image_size_wh
+        return {
+            "schema": SCHEMA,
+            "image": {
+                "width": width,
+                "height": height,
+                "image_id": self.segmentation.image_id,
+                "file_name": self.segmentation.file_name,
+            },
+            "settings": self.settings.model_dump(mode="json"),
+            "graph": self.graph.to_dict(include_masks=include_masks),
+            "pruning_points": [p.to_dict() for p in self.selection.points],
+            "canes": [c.to_dict() for c in self.selection.canes],
+        }
+
+
+def perceive(
+    segmentation: Segmentation,
+    settings: PerceptionSettings | None = None,
+    *,
+    implementation: str = "fast",
+) -> PerceptionResult:
+    """Build the plant graph, find the potential pruning points and let the policy select."""
+    settings = settings or PerceptionSettings()
+    if implementation not in IMPLEMENTATIONS:
+        raise NotFoundError("implementation", implementation, IMPLEMENTATIONS)
+    chosen = IMPLEMENTATIONS[implementation]
+    graph = chosen.build_graph(segmentation, settings)
+    points = chosen.find_points(graph)
+    selection = policy_from_settings(settings.pruning).select(graph, points)
+    return PerceptionResult(segmentation, graph, selection, settings)

@@ -21,7 +21,7 @@ from pycocotools import mask as coco_mask
 
 from prunebot.errors import AssetNotFoundError, CocoFormatError, UnknownCategoryError
 from prunebot.perception.categories import CLASS_IDS, Category
-from prunebot.perception.segmentation import CroppedMask, Instance, Segmentation
+from prunebot.perception.segmentation import CroppedMask, Instance, Segmentation, decode_rle
 from prunebot.perception.settings import CocoSettings
 
 logger = logging.getLogger(__name__)
@@ -297,7 +297,7 @@ def _decode_polygons(polygons: list[Any], width: int, height: int, where: str) -
     if not clean:
         return CroppedMask.empty()
     rles = coco_mask.frPyObjects(clean, height, width)
-    return CroppedMask.from_full(coco_mask.decode(coco_mask.merge(rles)))
+    return CroppedMask.from_full(decode_rle(coco_mask.merge(rles)))
 
 
 def _decode_rle(rle: dict[str, Any], width: int, height: int, where: str) -> CroppedMask:
@@ -321,7 +321,7 @@ def _decode_rle(rle: dict[str, Any], width: int, height: int, where: str) -> Cro
         raise CocoFormatError(f"{where}: RLE 'counts' must be a string or a list of integers")
     try:
         area = int(coco_mask.area(encoded))
-        full = coco_mask.decode(encoded)
+        full = decode_rle(encoded)
     except (ValueError, TypeError, OverflowError) as exc:
         raise CocoFormatError(f"{where}: RLE cannot be decoded: {exc}") from exc
     if area != int(np.count_nonzero(full)) or full.shape != (height, width):

@@ -91,7 +91,8 @@ def roll_angle_rad(p1: XY, p2: XY) -> float:
 
     With d = p1 - p2: 0 if dx = 0 (vertical cane, horizontal blade); pi/2 if dy = 0; otherwise
     atan(dy / dx) - sign(dy / dx) * pi / 2, which is perpendicular to d. The result lies in
-    (-pi/2, pi/2] and does not change when p1 and p2 are swapped. (p1 = p2 gives 0.)
+    [-pi/2, pi/2] (both ends are the same blade line) and does not change when p1 and p2 are
+    swapped. (p1 = p2 gives 0.)
     """
     dx, dy = p1[0] - p2[0], p1[1] - p2[1]
     if dx == 0.0:

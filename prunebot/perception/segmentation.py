@@ -8,6 +8,7 @@ Coordinates are pixels, x right, y down, origin top-left; pixel (x, y) has its c
 from __future__ import annotations
 
 import math
+import warnings
 from collections import Counter
 from dataclasses import dataclass, field
 from typing import Any
@@ -135,7 +136,21 @@ class CroppedMask:
         encoded = {"size": list(rle["size"]), "counts": counts}
         if isinstance(counts, str):
             encoded["counts"] = counts.encode("ascii")
-        return cls.from_full(coco_mask.decode(encoded))
+        return cls.from_full(decode_rle(encoded))
+
+
+def decode_rle(rle: dict[str, Any]) -> NDArray[np.uint8]:
+    """Decode one pycocotools RLE to a (height, width) uint8 array.
+
+    pycocotools 2.0 under numpy 2 warns about a `copy` keyword on every decode; the warning
+    concerns its own internals, so it is silenced here.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", category=DeprecationWarning, module="pycocotools")
+        warnings.filterwarnings(
+            "ignore", message=r"__array__ implementation", category=DeprecationWarning
+        )
+        return np.asarray(coco_mask.decode(rle), dtype=np.uint8)
 
 
 def _counts_str(rle: dict[str, Any]) -> str:

@@ -26,7 +26,7 @@ connections = st.builds(
 )
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(specs, connections, st.integers(1, 3))
 def test_fast_and_literal_give_the_same_graph_and_points(spec, params, keep):
     segmentation = generate_vine_scene(spec)
@@ -48,7 +48,7 @@ def test_graph_is_a_tree_with_consistent_fields(spec):
         parent, child = graph.item(edge.parent_id), graph.item(edge.child_id)
         assert child.parent_id == parent.id
         assert parent.category is not Category.NODE
-        assert not (child.category is Category.CORDON)
+        assert child.category is not Category.CORDON
         if parent.depth is not None:
             assert child.depth == parent.depth + 1
         else:
@@ -69,3 +69,13 @@ def test_graph_is_a_tree_with_consistent_fields(spec):
     for point in result.selection.points:
         per_cane[point.cane_id] = per_cane.get(point.cane_id, 0) + point.selected
     assert all(count <= 1 for count in per_cane.values())
+
+
+def test_fast_and_literal_agree_on_larger_scenes():
+    for seed in range(4):
+        spec = SceneSpec(width=1280, height=720, n_instances=50, seed=seed, downward_fraction=0.15)
+        segmentation = generate_vine_scene(spec)
+        fast = perceive(segmentation, implementation="fast").to_dict(include_masks=False)
+        literal = perceive(segmentation, implementation="literal").to_dict(include_masks=False)
+        assert fast == literal
+        assert any(p["selected"] for p in fast["pruning_points"])

@@ -56,9 +56,15 @@ def test_item_fields(build):
     assert node.center_xy == (52.5, 129.5)
     assert node.item_colour_rgb != graph.item(12).item_colour_rgb
     d = graph.to_dict()
-    assert {"id", "bbox_xywh", "score", "mask_rle", "class_id", "class_name", "class_colour_rgb"} <= set(
-        d["items"][0]
-    )
+    assert {
+        "id",
+        "bbox_xywh",
+        "score",
+        "mask_rle",
+        "class_id",
+        "class_name",
+        "class_colour_rgb",
+    } <= set(d["items"][0])
 
 
 @pytest.mark.parametrize("build", BUILDERS)
@@ -109,7 +115,9 @@ def test_lowest_correspondence_wins(build, low_id):
     upper, lower = rect(10, 140, 100, 150), rect(10, 150, 100, 170)
     high_id = 1 - low_id
     seg = scene(
-        inst(low_id, "cordon", lower), inst(high_id, "cordon", upper), inst(5, "cane", rect(50, 40, 56, 165))
+        inst(low_id, "cordon", lower),
+        inst(high_id, "cordon", upper),
+        inst(5, "cane", rect(50, 40, 56, 165)),
     )
     graph = build(seg)
     assert graph.item(5).parent_id == low_id

@@ -21,15 +21,22 @@ def select(seg, policy):
 
 
 def test_spur_cuts_just_above_second_node():
-    graph, selection = select(reference_plant(), SpurPruningPolicy(nodes_to_keep=2))
+    _graph, selection = select(reference_plant(), SpurPruningPolicy(nodes_to_keep=2))
     (cut,) = selection.selected
     assert cut.cane_id == 1
     assert (cut.between[0].item_id, cut.between[1].item_id) == (12, 13)
     assert cut.reason == PointReason.ABOVE_KEPT_NODES
     reasons = [p.reason for p in selection.points if p.cane_id == 1]
-    assert reasons == ["below_kept_nodes", "below_kept_nodes", "below_kept_nodes", "above_kept_nodes"]
+    assert reasons == [
+        "below_kept_nodes",
+        "below_kept_nodes",
+        "below_kept_nodes",
+        "above_kept_nodes",
+    ]
     decisions = {d.cane_id: d for d in selection.canes}
-    assert decisions[1].reason is CaneReason.CUT_SELECTED and decisions[1].selected_point_id == cut.id
+    assert (
+        decisions[1].reason is CaneReason.CUT_SELECTED and decisions[1].selected_point_id == cut.id
+    )
     assert decisions[2].reason is CaneReason.TOO_FEW_NODES and decisions[2].node_count == 0
 
 
@@ -75,4 +82,7 @@ def test_perceive_document_marks_points():
     selected = [p for p in doc["pruning_points"] if p["selected"]]
     assert len(selected) == 1 and selected[0]["cane_id"] == 1
     assert {"x_px", "y_px", "roll_rad", "between", "reason"} <= set(selected[0])
-    assert {c["cane_id"]: c["reason"] for c in doc["canes"]} == {1: "cut_selected", 2: "too_few_nodes"}
+    assert {c["cane_id"]: c["reason"] for c in doc["canes"]} == {
+        1: "cut_selected",
+        2: "too_few_nodes",
+    }

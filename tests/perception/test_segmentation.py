@@ -13,7 +13,11 @@ from prunebot.perception.synthetic import SceneSpec, generate_vine_scene
 from .builders import rect
 
 
-@given(arrays(np.bool_, st.tuples(st.integers(1, 30), st.integers(1, 30))), st.integers(-5, 5), st.integers(-5, 5))
+@given(
+    arrays(np.bool_, st.tuples(st.integers(1, 30), st.integers(1, 30))),
+    st.integers(-5, 5),
+    st.integers(-5, 5),
+)
 def test_crop_roundtrip_and_rle(full, dx, dy):
     mask = CroppedMask.from_full(full)
     assert mask.area_px == int(full.sum())
@@ -47,7 +51,13 @@ def test_4k_scene_with_80_instances_is_small():
     ],
 )
 def test_instance_validation_names_the_field(kwargs, fragment):
-    fields = {"id": 3, "category": "cane", "bbox_xywh": (0.0, 0.0, 1.0, 1.0), "score": 0.9, "mask": rect(0, 0, 1, 1)}
+    fields = {
+        "id": 3,
+        "category": "cane",
+        "bbox_xywh": (0.0, 0.0, 1.0, 1.0),
+        "score": 0.9,
+        "mask": rect(0, 0, 1, 1),
+    }
     fields.update(kwargs)
     with pytest.raises(SegmentationError, match=fragment.replace("(", r"\(")):
         Instance(**fields)

@@ -44,6 +44,7 @@ def resolve_robot_file(name_or_path: str | Path) -> Path:
     Raises:
         AssetNotFoundError: a path that does not exist.
         NotFoundError: a short name that matches no shipped robot.
+
     """
     text = str(name_or_path)
     path = Path(text)

@@ -40,6 +40,7 @@ def validate_settings(cls: type[SettingsT], data: Any, *, source: str) -> Settin
         cls: the settings model.
         data: parsed YAML/JSON (a mapping).
         source: where the data came from (a file name), for the message.
+
     """
     if not isinstance(data, dict):
         raise ConfigError(f"{source}: expected a mapping of settings, got {type(data).__name__}")
@@ -91,7 +92,7 @@ def _allowed_keys(cls: type[BaseModel], parent: tuple[int | str, ...]) -> list[s
 
 
 def _model_of(annotation: Any) -> Any:
-    """The pydantic model inside an annotation (`Model`, `Model | None`, `dict[str, Model]`, ...)."""
+    """The pydantic model inside an annotation (`Model`, `Model | None`, `dict[str, Model]`)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return annotation
     for arg in getattr(annotation, "__args__", ()):

@@ -40,6 +40,7 @@ class JointLimits:
         velocity: largest speed magnitude [rad/s].
         acceleration: largest acceleration magnitude [rad/s^2].
         jerk: largest jerk magnitude [rad/s^3].
+
     """
 
     lower: np.ndarray
@@ -64,6 +65,7 @@ class Robot:
         limits: joint limits from the description.
         q_home: home configuration, shape (nq,).
         joint_names: actuated joint names in model order.
+
     """
 
     def __init__(self, spec: RobotSpec, *, spec_dir: Path) -> None:
@@ -209,9 +211,10 @@ def _load_urdf(
     if not path.is_file():
         raise AssetNotFoundError(f"URDF {path} does not exist")
     try:
-        return pin.buildModelsFromUrdf(str(path), package_dirs=package_dirs)
+        model, collision, visual = pin.buildModelsFromUrdf(str(path), package_dirs=package_dirs)
     except (RuntimeError, ValueError) as exc:
         raise ConfigError(f"could not load URDF {path}: {exc}") from exc
+    return model, collision, visual
 
 
 def _frame_names(model: pin.Model) -> list[str]:

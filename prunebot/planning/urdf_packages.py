@@ -20,6 +20,7 @@ def package_share_dir(distribution: str = EXAMPLE_ROBOT_DATA) -> Path:
 
     Raises:
         DependencyError: the distribution is not installed or has no share folder.
+
     """
     try:
         dist = importlib.metadata.distribution(distribution)

@@ -13,6 +13,7 @@ import typer
 from prunebot.errors import PrunebotError
 from prunebot.perception import cli as perception_cli
 from prunebot.planning import cli as planning_cli
+from prunebot.sim import cli as sim_cli
 
 app = typer.Typer(
     name="prunebot",
@@ -35,6 +36,7 @@ def _configure(
 
 perception_cli.register(app)
 planning_cli.register(app)
+sim_cli.register(app)
 
 
 def run(argv: list[str] | None = None) -> int:

@@ -1,0 +1,1 @@
+"""Simulation: procedural vines, PyBullet scenes, rendering and synthetic datasets."""

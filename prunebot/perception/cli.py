@@ -48,7 +48,9 @@ def perceive_command(
     ] = None,
     config: Annotated[
         Path | None,
-        typer.Option("--config", help="Perception settings [default: config/perception.yaml]."),
+        typer.Option(
+            "--config", help="Perception settings (default: the shipped config/perception.yaml)."
+        ),
     ] = None,
 ) -> None:
     """Build the plant graph and the pruning points of one image from its COCO segmentation."""

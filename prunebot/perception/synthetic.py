@@ -70,12 +70,12 @@ def generate_vine_scene(spec: SceneSpec) -> Segmentation:
         if grow_from_cane:
             parent = cane_lines[int(rng.integers(len(cane_lines)))]
             start = _point_along(parent, float(rng.uniform(0.3, 0.7)))
-            line = _cane_line(start, spec, rng, scale, downward=False, length_factor=0.5)
+            line = _cane_line(start, spec, rng, downward=False, length_factor=0.5)
         else:
             cordon = cordon_lines[int(rng.integers(len(cordon_lines)))]
             start = _point_along(cordon, float(rng.uniform(0.05, 0.95)))
             downward = bool(rng.random() < spec.downward_fraction)
-            line = _cane_line(start, spec, rng, scale, downward=downward, length_factor=1.0)
+            line = _cane_line(start, spec, rng, downward=downward, length_factor=1.0)
         cane_lines.append(line)
         instances.append(
             _polyline_instance(len(instances), Category.CANE, line, cane_thickness, rng)
@@ -120,7 +120,6 @@ def _cane_line(
     start: tuple[float, float],
     spec: SceneSpec,
     rng: np.random.Generator,
-    scale: float,
     *,
     downward: bool,
     length_factor: float,
@@ -134,7 +133,6 @@ def _cane_line(
         x, y = points[-1]
         step = length / segments
         points.append((x + step * math.cos(heading), y + step * math.sin(heading)))
-    del scale
     return np.asarray(points, dtype=np.float64)
 
 

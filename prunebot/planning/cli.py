@@ -14,6 +14,7 @@ from rich.table import Table
 
 from prunebot.cut_frame import cut_pose
 from prunebot.errors import InvalidInputError
+from prunebot.planning import plan_cli
 from prunebot.planning.ik import IKResult, IKSettings, QPInverseKinematics
 from prunebot.planning.ik_demo import run_ik_demo
 from prunebot.planning.robot import Robot
@@ -37,6 +38,7 @@ def register(app: typer.Typer) -> None:
     app.command("robot")(robot_command)
     app.command("ik")(ik_command)
     app.command("ik-demo")(ik_demo_command)
+    plan_cli.register(app)
 
 
 def robot_command(robot: RobotOption = "ur5") -> None:

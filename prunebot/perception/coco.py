@@ -26,6 +26,9 @@ from prunebot.perception.settings import CocoSettings
 
 logger = logging.getLogger(__name__)
 
+#: Polygon coordinates beyond this [px] are rejected (pycocotools rasterises in C integers).
+_MAX_COORDINATE = 1e6
+
 
 def normalise_category_name(name: str) -> str:
     """Lower-case a name, read `_` and `-` as spaces and collapse runs of spaces."""
@@ -288,10 +291,11 @@ def _decode_polygons(polygons: list[Any], width: int, height: int, where: str) -
             not isinstance(poly, list)
             or len(poly) < 6
             or len(poly) % 2
-            or not all(_is_number(v) and math.isfinite(v) for v in poly)
+            or not all(_is_number(v) and abs(v) <= _MAX_COORDINATE for v in poly)
         ):
             raise CocoFormatError(
-                f"{where}: polygon {index} must be a flat list of at least 3 (x, y) numbers"
+                f"{where}: polygon {index} must be a flat list of at least 3 (x, y) numbers, "
+                f"each within +-{_MAX_COORDINATE:g} px"
             )
         clean.append([float(v) for v in poly])
     if not clean:

@@ -188,12 +188,18 @@ class Instance:
             raise SegmentationError(
                 f"{where}: category {self.category!r} is not one of {names}"
             ) from None
-        if len(self.bbox_xywh) != 4:
-            raise SegmentationError(f"{where}: bbox must be (x, y, width, height)")
-        bbox = tuple(float(v) for v in self.bbox_xywh)
+        try:
+            bbox = tuple(float(v) for v in self.bbox_xywh)
+        except (TypeError, ValueError):
+            bbox = ()
+        if len(bbox) != 4:
+            raise SegmentationError(f"{where}: bbox must be 4 numbers (x, y, width, height)")
         if not all(math.isfinite(v) for v in bbox) or bbox[2] < 0 or bbox[3] < 0:
             raise SegmentationError(f"{where}: bbox {bbox} must be finite with width, height >= 0")
-        score = float(self.score)
+        try:
+            score = float(self.score)
+        except (TypeError, ValueError):
+            score = math.nan
         if not (0.0 <= score <= 1.0):
             raise SegmentationError(f"{where}: score {score} must lie in [0, 1]")
         if not isinstance(self.mask, CroppedMask):
@@ -231,7 +237,10 @@ class Segmentation:
     file_name: str | None = None
 
     def __post_init__(self) -> None:
-        width, height = (int(v) for v in self.image_size_wh)
+        try:
+            width, height = (int(v) for v in self.image_size_wh)
+        except (TypeError, ValueError):
+            width = height = 0
         if width <= 0 or height <= 0:
             raise SegmentationError(f"image size {self.image_size_wh} must be positive (w, h)")
         object.__setattr__(self, "image_size_wh", (width, height))

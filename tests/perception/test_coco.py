@@ -221,3 +221,27 @@ def test_4k_coco_with_80_instances_loads_in_little_memory(tmp_path):
         tracemalloc.stop()
     assert len(loaded.instances) == 80
     assert peak < 200 * 2**20
+
+
+fields = st.sampled_from(["id", "image_id", "category_id", "segmentation", "bbox", "score"])
+
+
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.integers(0, 1), fields, json_values, st.sampled_from(["polygon", "rle"]))
+def test_one_bad_field_in_a_valid_file_never_crashes(index, field, value, kind):
+    seg = reference_plant()
+    data = segmentation_to_coco_dataset(seg, image_id=7)
+    if kind == "polygon":
+        data["annotations"][index]["segmentation"] = [[0, 150, 199, 150, 199, 169, 0, 169]]
+    data["annotations"][index][field] = value
+    try:
+        result = segmentation_from_coco(data, SETTINGS)
+    except PrunebotError:
+        return
+    assert len(result.instances) <= len(seg.instances)
+
+
+def test_polygon_with_absurd_coordinates_is_rejected():
+    ann = {"id": 1, "image_id": 7, "category_id": 2, "segmentation": [[0, 0, 1e300, 0, 5, 5]]}
+    with pytest.raises(CocoFormatError, match="polygon 0"):
+        segmentation_from_coco(dataset([ann]), SETTINGS)

@@ -46,6 +46,8 @@ def test_4k_scene_with_80_instances_is_small():
         ({"bbox_xywh": (0.0, 0.0, -1.0, 1.0)}, "instance 3: bbox"),
         ({"bbox_xywh": (0.0, 0.0, 1.0)}, "instance 3: bbox"),
         ({"score": 1.5}, "instance 3: score"),
+        ({"score": "high"}, "instance 3: score"),
+        ({"bbox_xywh": ("a", 0, 1, 1)}, "instance 3: bbox"),
         ({"category": "trunk"}, "instance 3: category 'trunk'"),
         ({"id": -1}, "non-negative"),
     ],

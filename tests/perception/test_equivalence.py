@@ -1,5 +1,7 @@
 """The fast plant graph and the literal reference agree on random scenes."""
 
+import math
+
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -63,8 +65,9 @@ def test_graph_is_a_tree_with_consistent_fields(spec):
     assert sorted(ids) == sorted(set(ids))
     for point in result.selection.points:
         cane = graph.item(point.cane_id)
-        col, row = round(point.xy[0]), round(point.xy[1])
-        assert cane.mask.array[row - cane.mask.y0, col - cane.mask.x0] or not point.moved_into_mask
+        col, row = math.floor(point.xy[0] + 0.5), math.floor(point.xy[1] + 0.5)
+        assert cane.mask.array[row - cane.mask.y0, col - cane.mask.x0]
+        assert point.moved_into_mask == (point.xy != point.midpoint_xy)
     per_cane = {}
     for point in result.selection.points:
         per_cane[point.cane_id] = per_cane.get(point.cane_id, 0) + point.selected

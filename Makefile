@@ -35,6 +35,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.ik --robot ur5 --frame tool0 --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_ur5_tool0.json
 	$(BIN)/python -m benchmarks.ik --robot panda --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_panda.json
 	$(BIN)/python -m benchmarks.ik --robot panda --frame panda_link8 --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_panda_link8.json
+	$(BIN)/python -m benchmarks.plant_graph --json $(BENCH_OUT)/plant_graph.json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache

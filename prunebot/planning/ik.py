@@ -301,12 +301,16 @@ class QPInverseKinematics:
         diagonal = slice(None, None, model.nv + 1)
         weights = np.array([1.0, 1.0, 1.0, *(3 * [s.orientation_weight])])
         weights_column = weights[:, None]
+        exact = targets.is_exact
         best_error = np.inf
         stalled = iteration = 0
         while True:
             pin.framesForwardKinematics(model, data, q)
             T_world_frame = data.oMf[frame_id]
-            T_target, flipped = targets.closest(T_world_frame.rotation)
+            if exact:
+                T_target, flipped = targets.T_world_target, False
+            else:
+                T_target, flipped = targets.closest(T_world_frame.rotation)
             iMd, residual = pose_error(T_world_frame, T_target)
             translation = iMd.translation
             rotation_vector = residual[3:]

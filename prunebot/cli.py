@@ -10,6 +10,7 @@ import sys
 
 import typer
 
+from prunebot.datasets import cli as datasets_cli
 from prunebot.errors import PrunebotError
 from prunebot.perception import cli as perception_cli
 from prunebot.planning import cli as planning_cli
@@ -35,6 +36,7 @@ def _configure(
 
 
 perception_cli.register(app)
+datasets_cli.register(app)
 planning_cli.register(app)
 sim_cli.register(app)
 

@@ -1,0 +1,1 @@
+"""External vine datasets: readers and evaluations against prunebot's perception."""

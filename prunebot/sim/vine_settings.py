@@ -1,0 +1,240 @@
+"""Typed settings of the vine world (config/sim.yaml).
+
+Trellis, vine growth, scene, camera, rendering and the realism knobs. Every default is a typical
+value of a bilateral-cordon, spur-pruned, vertically shoot-positioned vineyard in winter;
+docs/sim.md gives each one's source.
+
+Ranges are `[low, high]` pairs from which a value is drawn uniformly per vine (or per organ).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import AfterValidator, Field, model_validator
+
+from prunebot.resources import config_dir
+from prunebot.settings import Settings, load_settings
+
+
+def _ordered(pair: tuple[float, float]) -> tuple[float, float]:
+    if pair[0] > pair[1]:
+        raise ValueError(f"range [{pair[0]}, {pair[1]}] must have low <= high")
+    return pair
+
+
+Range = Annotated[tuple[float, float], AfterValidator(_ordered)]
+Fraction = Annotated[float, Field(ge=0.0, le=1.0)]
+Positive = Annotated[float, Field(gt=0.0)]
+NonNegative = Annotated[float, Field(ge=0.0)]
+
+
+class Pose(Settings):
+    """A rigid transform as translation [m] and roll-pitch-yaw (fixed axes x, y, z) [rad]."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+class TrellisSettings(Settings):
+    """Posts and wires of a vertical-shoot-positioned trellis (row frame: z up from the ground)."""
+
+    post_spacing_m: Positive = 5.5
+    post_offset_m: float = 1.8  # position of the nearest post along the row from the vine head
+    post_height_m: Positive = 1.8
+    post_width_m: Positive = 0.075
+    cordon_wire_height_m: Positive = 0.95
+    catch_wire_heights_m: tuple[float, ...] = (0.3, 0.6)  # above the cordon wire
+    catch_wire_pair_spacing_m: NonNegative = 0.12  # catch wires are pairs, canes between them
+    wire_diameter_m: Positive = 0.0025
+    row_length_m: Positive = 12.0
+
+
+class CordonSettings(Settings):
+    """The permanent arms of the vine, trained along the cordon wire."""
+
+    count: Annotated[int, Field(ge=1, le=2)] = 2  # 2: bilateral (one arm each way)
+    age_years: Range = (4.0, 25.0)
+    arm_length_m: Range = (0.5, 0.65)  # half the vine spacing (0.9-1.5 m) minus a gap
+    diameter_young_m: Positive = 0.03  # at age_years[0]
+    diameter_old_m: Positive = 0.07  # at age_years[1]
+    trunk_diameter_factor: Positive = 1.25  # trunk vs cordon
+    tortuosity_young_m: NonNegative = 0.008  # lateral wander amplitude of a young arm
+    tortuosity_old_m: NonNegative = 0.035
+    radius_variation: Fraction = 0.18  # relative swelling and narrowing along the arm
+    tip_taper: Fraction = 0.55  # end radius / start radius
+    sag_m: NonNegative = 0.015  # how far the arm droops below the wire between ties
+
+
+class SpurSettings(Settings):
+    """Spurs: two-bud stubs of last winter's canes, grown into knobs on the cordon."""
+
+    spacing_m: Range = (0.11, 0.19)
+    first_offset_m: Range = (0.04, 0.09)  # from the head to the first spur
+    length_m: Range = (0.025, 0.06)
+    diameter_factor: Range = (0.35, 0.55)  # spur diameter / cordon diameter at its position
+    canes_per_spur_weights: tuple[float, ...] = (0.25, 0.55, 0.2)  # for 1, 2, 3 canes
+    missing_probability: Fraction = 0.08  # a dead spur with no cane
+
+    @model_validator(mode="after")
+    def _weights(self) -> SpurSettings:
+        if not self.canes_per_spur_weights or min(self.canes_per_spur_weights) < 0:
+            raise ValueError("canes_per_spur_weights must be non-negative, at least one")
+        if sum(self.canes_per_spur_weights) <= 0:
+            raise ValueError("canes_per_spur_weights must not all be zero")
+        return self
+
+
+class CaneSettings(Settings):
+    """One-year canes: length, thickness, curvature and growth habit."""
+
+    length_m: Range = (0.6, 1.4)
+    base_diameter_m: Range = (0.006, 0.012)
+    tip_diameter_fraction: Range = (0.3, 0.45)
+    step_m: Positive = 0.01  # centreline sample spacing
+    upright_spread_rad: NonNegative = 0.3  # upright canes: initial angle from vertical
+    bend_rad_per_sqrt_m: NonNegative = 0.35  # random walk of the growth direction
+    upright_pull: NonNegative = 1.5  # how strongly upright canes keep to vertical [1/m]
+    sideways_probability: Fraction = 0.12
+    sideways_angle_rad: Range = (0.9, 1.4)  # from vertical
+    downward_probability: Fraction = 0.08
+    droop_rate: NonNegative = 2.5  # downward canes: turn towards the ground [1/m]
+    lateral_probability: Fraction = 0.12  # per cane: a lateral cane grows from one of its nodes
+    lateral_length_factor: Range = (0.25, 0.6)  # lateral length / parent length
+    lateral_angle_rad: Range = (0.35, 0.9)  # lateral vs parent direction
+    lateral_first_node: Annotated[int, Field(ge=1)] = 3  # laterals grow from node 3 or higher
+    out_of_plane_rad: NonNegative = 0.25  # spread of canes out of the row plane
+    max_canes: Annotated[int, Field(ge=1)] = 60
+    hedge_height_m: Positive = 1.9  # summer hedging cut every cane above this (row frame z)
+    hedge_half_width_m: Positive = 0.45  # and beside the row (|x| beyond this)
+    min_height_m: NonNegative = 0.25  # hanging canes stop short of the ground
+
+
+class NodeSettings(Settings):
+    """Nodes (buds): swellings at internode spacing."""
+
+    first_internode_m: Range = (0.02, 0.035)  # base -> node 1 (basal buds are crowded)
+    internode_base_m: Positive = 0.05
+    internode_max_m: Positive = 0.11
+    internode_growth_nodes: Positive = 3.0  # internodes reach the max after a few nodes
+    internode_jitter: Fraction = 0.15
+    bulge_ratio: Positive = 1.5  # node diameter / cane diameter
+    bulge_length_ratio: Positive = 1.3  # node length along the cane / node diameter
+    bud_height_ratio: NonNegative = 0.6  # bud bump height / cane radius
+    min_distance_to_tip_m: NonNegative = 0.03
+
+
+class VineGrowthSettings(Settings):
+    """Everything that shapes one vine."""
+
+    trellis: TrellisSettings = TrellisSettings()
+    cordon: CordonSettings = CordonSettings()
+    spurs: SpurSettings = SpurSettings()
+    canes: CaneSettings = CaneSettings()
+    nodes: NodeSettings = NodeSettings()
+
+
+class MeshSettings(Settings):
+    """Tessellation of the tube and bulge meshes."""
+
+    tube_sides: Annotated[int, Field(ge=3)] = 10
+    cordon_sides: Annotated[int, Field(ge=3)] = 16
+    node_rings: Annotated[int, Field(ge=3)] = 7
+    node_sides: Annotated[int, Field(ge=3)] = 10
+    max_ring_spacing_m: Positive = 0.02
+
+
+class SceneSettings(Settings):
+    """Where the vine row stands and what else is in the world."""
+
+    T_base_row: Pose = Pose(xyz=(0.95, 0.0, -0.45))  # row frame: z up from the ground, y along
+    include_robot: bool = True
+    other_rows: Annotated[int, Field(ge=0, le=6)] = 2  # rows behind the target row
+    row_spacing_m: Positive = 2.5
+    vine_spacing_m: Positive = 1.2  # neighbours in the other rows
+
+
+def _default_capture_q() -> dict[str, tuple[float, ...]]:
+    return {"ur5_shear": (0.0, -1.9, 1.9, -0.5, 1.570796, 3.141593)}
+
+
+class CameraSettings(Settings):
+    """The camera: intrinsics and where it is."""
+
+    width: Annotated[int, Field(ge=16, le=8192)] = 1280
+    height: Annotated[int, Field(ge=16, le=8192)] = 720
+    hfov_deg: Annotated[float, Field(gt=1.0, lt=170.0)] = 69.0  # D435 colour
+    vfov_deg: Annotated[float, Field(gt=1.0, lt=170.0)] = 42.0
+    mount: Literal["eye_in_hand", "fixed"] = "eye_in_hand"
+    #: Capture configuration per robot name (robot YAML `name`); robots not listed use home.
+    capture_q: dict[str, tuple[float, ...]] = Field(default_factory=_default_capture_q)
+    fixed_eye_m: tuple[float, float, float] = (0.35, 0.0, 0.5)  # mount = fixed, base frame
+    fixed_target_m: tuple[float, float, float] = (0.95, 0.0, 0.7)
+    near_m: Positive = 0.05
+    far_m: Positive = 30.0
+
+
+class RenderSettings(Settings):
+    """Lighting and textures."""
+
+    light_direction: tuple[float, float, float] = (-0.4, -0.3, 1.0)  # towards the light, row frame
+    ambient: Fraction = 0.55
+    diffuse: Fraction = 0.55
+    specular: Fraction = 0.05
+    shadows: bool = False
+    show_robot: bool = False  # the shear fills the top of the eye-in-hand view; off by default
+    texture_size_px: Annotated[int, Field(ge=16, le=2048)] = 256
+    min_instance_area_px: Annotated[int, Field(ge=1)] = 4  # smaller visible parts are dropped
+
+
+class DegradeSettings(Settings):
+    """Turn perfect instances into network-like output. All zero: the ground truth."""
+
+    miss_probability: dict[str, Fraction] = Field(
+        default_factory=lambda: {"cordon": 0.0, "cane": 0.0, "node": 0.0}
+    )
+    boundary_px: NonNegative = 0.0  # std of the per-instance erosion (<0) / dilation (>0)
+    split_occluded_probability: Fraction = 0.0  # a cane cut by an occluder becomes pieces
+    merge_probability: Fraction = 0.0  # two touching instances of a class become one
+    false_positives_per_image: NonNegative = 0.0  # mean of a Poisson count
+    score_noise: Fraction = 0.0  # true positives score 1 - |N(0, s)|; false positives lower
+    min_area_px: Annotated[int, Field(ge=1)] = 4
+
+
+class DepthNoiseSettings(Settings):
+    """A RealSense-like depth error model. All zero: exact depth."""
+
+    subpixel_px: NonNegative = 0.0  # disparity noise std (D435: about 0.08 px)
+    baseline_m: Positive = 0.05  # D435 stereo baseline
+    focal_px: Positive = 640.0  # depth imager focal length at 1280 x 720 (D435: about 640 px)
+    thin_hole_width_px: NonNegative = 0.0  # structures thinner than this drop out
+    thin_hole_probability: Fraction = 0.0
+    edge_hole_jump_m: NonNegative = 0.0  # depth discontinuities above this become holes; 0 off
+    edge_hole_width_px: Annotated[int, Field(ge=0)] = 1
+    dropout_probability: Fraction = 0.0  # random single-pixel holes
+    max_range_m: NonNegative = 0.0  # farther pixels become holes; 0 = no limit
+    quantisation_m: NonNegative = 0.0  # depth unit (D435: 0.001 m)
+
+
+class SimSettings(Settings):
+    """The whole of config/sim.yaml."""
+
+    version: Literal[1] = 1
+    vine: VineGrowthSettings = VineGrowthSettings()
+    meshes: MeshSettings = MeshSettings()
+    scene: SceneSettings = SceneSettings()
+    camera: CameraSettings = CameraSettings()
+    render: RenderSettings = RenderSettings()
+    degrade: DegradeSettings = DegradeSettings()
+    depth_noise: DepthNoiseSettings = DepthNoiseSettings()
+
+
+def default_settings_path() -> Path:
+    """The shipped config/sim.yaml."""
+    return config_dir() / "sim.yaml"
+
+
+def load_sim_settings(path: Path | None = None) -> SimSettings:
+    """Load sim settings from `path` (the shipped config/sim.yaml when None)."""
+    return load_settings(SimSettings, path or default_settings_path())

@@ -33,5 +33,13 @@ checks:
   bbox_mask_min_iou: 0.5   # report boxes that disagree with their masks below this IoU
 
 pruning:
-  policy: spur        # spur pruning: cut just above the last kept node
+  policy: spur        # spur: cut just above the last kept node; guyot: renew a Guyot head
   nodes_to_keep: 2
+  guyot:              # used when policy is guyot (docs/perception.md, "Guyot pruning")
+    cane_nodes: 8                   # buds kept on next year's cane
+    spur_nodes: 2                   # buds kept on the renewal spur
+    shoot_depth: 2                  # cordon 0 -> last year's spur and cane 1 -> shoots 2
+    thickness_tolerance: 0.15       # shoots this close to the thickest count as equal
+    without_nodes: nominal_internode   # or base_cuts_only
+    nominal_internode_px: 140       # assumed internode when buds are not detected [px]
+    base_cut_offset_px: 10          # removal cuts this far above a shoot's base [px]

@@ -86,3 +86,23 @@ class SegmentationError(PerceptionError, InvalidInputError):
 
 class OutputPathError(PerceptionError, InvalidInputError):
     """An output path that would overwrite an input file or another output."""
+
+
+class DatasetError(PrunebotError):
+    """An external dataset file (annotation, folder) that cannot be used as given."""
+
+
+class AnnotationFormatError(DatasetError, ConfigError):
+    """A dataset annotation file is malformed; the message names the file, feature and field."""
+
+
+class ParentLinkError(AnnotationFormatError):
+    """An annotated tree whose parent links are broken (missing parent, several roots, cycle)."""
+
+
+class CyclicParentLinkError(ParentLinkError):
+    """An annotated tree whose parent links form a cycle; the message lists the features in it."""
+
+
+class CoordinateOutOfImageError(AnnotationFormatError):
+    """An annotated point that lies outside the image; the message gives the point and the size."""

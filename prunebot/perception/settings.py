@@ -83,17 +83,57 @@ class CheckSettings(Settings):
     bbox_mask_min_iou: float = Field(0.5, ge=0.0, le=1.0)
 
 
+class GuyotSettings(Settings):
+    """Guyot (cane) pruning: renew the head with one cane and one spur (see docs/perception.md).
+
+    Attributes:
+        cane_nodes: nodes (buds) kept on the shoot chosen as next year's cane.
+        spur_nodes: nodes kept on the shoot chosen as the renewal spur.
+        shoot_depth: tree depth of this year's shoots (cordon 0; 2 when they grow on last
+            year's spur and cane, as in a Guyot head; 1 when they grow on the cordon itself).
+        thickness_tolerance: shoots whose thickness is within this fraction of the thickest
+            count as equally thick when the cane is chosen.
+        without_nodes: a kept shoot with fewer detected nodes than it keeps: `nominal_internode`
+            places its cut (cane_nodes + 1/2) internodes along it; `base_cuts_only` leaves
+            it uncut.
+        nominal_internode_px: internode length assumed by `nominal_internode` [px].
+        base_cut_offset_px: a shoot removed at its base is cut this far along it [px].
+
+    """
+
+    cane_nodes: int = Field(8, ge=1, le=100)
+    spur_nodes: int = Field(2, ge=1, le=100)
+    shoot_depth: int = Field(2, ge=1, le=10)
+    thickness_tolerance: float = Field(0.15, ge=0.0, le=1.0)
+    without_nodes: Literal["nominal_internode", "base_cuts_only"] = "nominal_internode"
+    nominal_internode_px: float = Field(140.0, gt=0.0)
+    base_cut_offset_px: float = Field(10.0, ge=0.0)
+
+    def scaled(self, scale: float) -> GuyotSettings:
+        """The same settings for an image resized by `scale` (pixel lengths multiplied)."""
+        return self.model_copy(
+            update={
+                "nominal_internode_px": self.nominal_internode_px * scale,
+                "base_cut_offset_px": self.base_cut_offset_px * scale,
+            }
+        )
+
+
 class PruningSettings(Settings):
     """Which pruning policy selects the cuts among the potential pruning points.
 
     Attributes:
-        policy: name of the policy (`spur`: spur pruning).
-        nodes_to_keep: nodes (buds) kept on each cane; the cut goes just above the last kept one.
+        policy: name of the policy (`spur`: spur pruning; `guyot`: cane pruning of a Guyot
+            head).
+        nodes_to_keep: nodes (buds) kept on each cane; the cut goes just above the last kept one
+            (spur pruning).
+        guyot: the Guyot policy's settings.
 
     """
 
-    policy: Literal["spur"] = "spur"
+    policy: Literal["spur", "guyot"] = "spur"
     nodes_to_keep: int = Field(2, ge=1, le=100)
+    guyot: GuyotSettings = Field(default_factory=GuyotSettings)
 
 
 class PerceptionSettings(Settings):

@@ -14,6 +14,7 @@ from prunebot.datasets import cli as datasets_cli
 from prunebot.errors import PrunebotError
 from prunebot.perception import cli as perception_cli
 from prunebot.planning import cli as planning_cli
+from prunebot.segmenter import cli as segmenter_cli
 from prunebot.sim import cli as sim_cli
 
 app = typer.Typer(
@@ -39,6 +40,7 @@ perception_cli.register(app)
 datasets_cli.register(app)
 planning_cli.register(app)
 sim_cli.register(app)
+segmenter_cli.register(app)
 
 
 def run(argv: list[str] | None = None) -> int:

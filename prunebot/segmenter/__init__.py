@@ -1,0 +1,1 @@
+"""The segmentation network: Mask R-CNN training, inference and COCO evaluation (torch)."""

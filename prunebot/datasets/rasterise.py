@@ -18,6 +18,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+from numpy.typing import NDArray
 
 from prunebot.datasets.settings import ThreeD2CutSettings
 from prunebot.datasets.skeleton import XY, Branch, PlantSkeleton
@@ -121,20 +122,38 @@ def _cordon(
 
 
 def _ribbon(lines: list[list[XY]], width: int, size: tuple[int, int]) -> CroppedMask:
-    """Pixels within the drawn polylines (round ends), clipped to the image."""
-    margin = width + 2
+    """Pixels whose centre lies less than `width` / 2 from a polyline, clipped to the image.
+
+    The ends are round (a point alone gives a disc). A ribbon along an axis is exactly `width`
+    pixels wide for odd widths, `width` - 1 for even ones.
+    """
+    radius = width / 2.0
+    margin = math.ceil(radius) + 1
     xs = [x for line in lines for x, _ in line]
     ys = [y for line in lines for _, y in line]
     x0, y0 = math.floor(min(xs)) - margin, math.floor(min(ys)) - margin
     x1, y1 = math.ceil(max(xs)) + margin + 1, math.ceil(max(ys)) + margin + 1
-    canvas = np.zeros((y1 - y0, x1 - x0), dtype=np.uint8)
+    canvas = np.zeros((y1 - y0, x1 - x0), dtype=bool)
     for line in lines:
-        local = np.round(np.asarray(line) - [x0, y0]).astype(np.int32)
-        if len(local) == 1:
-            cv2.circle(canvas, (int(local[0, 0]), int(local[0, 1])), max(width // 2, 1), 1, -1)
-        else:
-            cv2.polylines(canvas, [local.reshape(-1, 1, 2)], False, 1, thickness=width)
+        segments = list(itertools.pairwise(line)) or [(line[0], line[0])]
+        for a, b in segments:
+            _paint_capsule(canvas, (a[0] - x0, a[1] - y0), (b[0] - x0, b[1] - y0), radius)
     return CroppedMask.from_full(canvas, x0=x0, y0=y0).clipped(*size)
+
+
+def _paint_capsule(canvas: NDArray[np.bool_], a: XY, b: XY, radius: float) -> None:
+    """Set the pixels of `canvas` whose centre lies less than `radius` from segment a-b."""
+    c0 = max(math.floor(min(a[0], b[0]) - radius), 0)
+    r0 = max(math.floor(min(a[1], b[1]) - radius), 0)
+    c1 = min(math.ceil(max(a[0], b[0]) + radius) + 1, canvas.shape[1])
+    r1 = min(math.ceil(max(a[1], b[1]) + radius) + 1, canvas.shape[0])
+    ys, xs = np.mgrid[r0:r1, c0:c1].astype(np.float64)
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    length2 = dx * dx + dy * dy
+    t = np.zeros_like(xs) if length2 == 0 else ((xs - a[0]) * dx + (ys - a[1]) * dy) / length2
+    t = np.clip(t, 0.0, 1.0)
+    inside = np.hypot(xs - a[0] - t * dx, ys - a[1] - t * dy) < radius
+    canvas[r0:r1, c0:c1] |= inside
 
 
 def _disc(centre: XY, diameter: float, size: tuple[int, int]) -> CroppedMask:

@@ -88,6 +88,22 @@ class OutputPathError(PerceptionError, InvalidInputError):
     """An output path that would overwrite an input file or another output."""
 
 
+class TargetFileError(ConfigError):
+    """A cut targets file (targets.json) is malformed; the message names the entry and field."""
+
+
+class ObstacleFileError(ConfigError):
+    """A vine or trellis obstacle file (mesh, JSON, YAML) cannot be read as obstacles."""
+
+
+class PlanningError(PrunebotError):
+    """A cut plan could not be made that passes the safety gate (nothing unsafe is returned)."""
+
+
+class ExportError(InvalidInputError):
+    """A plan export that cannot be written as asked (wrong robot family, unknown format, path)."""
+
+
 class DatasetError(PrunebotError):
     """An external dataset file (annotation, folder) that cannot be used as given."""
 

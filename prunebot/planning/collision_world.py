@@ -1,0 +1,430 @@
+"""`CollisionChecker`: the robot + shear against the vine and trellis, and against itself, on coal.
+
+Pinocchio places the robot's collision geometry at a configuration; coal tests each robot geometry
+against the obstacle pieces (`vine_obstacles`) whose world bounding boxes overlap the geometry's
+bounding box inflated by the clearance margin (a cheap numpy cull), and tests non-adjacent robot
+links against each other (links on the same joint or on a parent/child joint pair are skipped, and
+so are pairs already in contact at the home configuration, as a fixed allowed-collision list).
+
+A contact closer than `margin` counts as a collision (coal's security margin).
+
+Exception zone: during the approach, the cut and the retreat of one target, the shear's jaws may
+touch the target cane near the cut. `exception_zone(...)` builds the obstacle set the jaws are
+checked against for that cut: exemptible vine pieces within `radius` of the cut point (and on the
+target cane when pieces carry a cane id) are removed; mesh chunks lose the triangles whose bounding
+sphere lies within the radius (a triangle larger than the radius is never exempted, so coarse
+meshes err on the side of a collision). Every other robot geometry is still checked against the
+whole scene.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+from scipy.spatial import cKDTree
+
+from prunebot.errors import InvalidInputError
+from prunebot.planning.robot import Robot
+from prunebot.planning.vine_obstacles import ObstaclePiece, VineObstacles, mesh_piece
+
+logger = logging.getLogger(__name__)
+
+DEFAULT_JAW_GEOMETRIES = ("shear_blade", "shear_anvil")
+"""Name prefixes of the robot geometries the exception zone applies to (the shear's jaws)."""
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    """Obstacle pieces packed for culling: bounding boxes as arrays, coal objects in a list."""
+
+    pieces: tuple[ObstaclePiece, ...]
+    aabb_min: np.ndarray
+    aabb_max: np.ndarray
+    centre: np.ndarray
+    bounding_radius: np.ndarray
+    transforms: tuple[coal.Transform3s, ...]
+    tree: cKDTree | None
+
+    def near(self, centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(query, piece) index pairs whose bounding spheres come within `radii` of `centres`."""
+        if self.tree is None:
+            empty = np.zeros(0, dtype=np.int64)
+            return empty, empty.copy()
+        lists = self.tree.query_ball_point(centres, radii + float(self.bounding_radius.max()))
+        sizes = [len(found) for found in lists]
+        queries = np.repeat(np.arange(len(lists)), sizes)
+        pieces = np.fromiter((k for found in lists for k in found), dtype=np.int64)
+        return queries, pieces
+
+    @classmethod
+    def of(cls, pieces: tuple[ObstaclePiece, ...], T_world_base: pin.SE3) -> ObstacleSet:
+        """Pack `pieces` (base frame) into the world frame the robot's geometry lives in."""
+        if not pieces:
+            empty = np.zeros((0, 3))
+            return cls((), empty, empty.copy(), empty.copy(), np.zeros(0), (), None)
+        lo = np.array([p.aabb_min for p in pieces])
+        hi = np.array([p.aabb_max for p in pieces])
+        R, t = T_world_base.rotation, T_world_base.translation
+        centre = ((lo + hi) / 2.0) @ R.T + t
+        half = ((hi - lo) / 2.0) @ np.abs(R).T
+        placements = [T_world_base * p.T_base_piece for p in pieces]
+        transforms = tuple(coal.Transform3s(T.rotation, T.translation) for T in placements)
+        radius = np.linalg.norm(half, axis=1)
+        tree = cKDTree(centre)
+        return cls(pieces, centre - half, centre + half, centre, radius, transforms, tree)
+
+
+@dataclass(frozen=True)
+class ExceptionZone:
+    """Where a cut lets the jaws touch the target cane.
+
+    Attributes:
+        target_id: the cut it belongs to.
+        p_base_cut: the cut point [m], shape (3,).
+        radius: the zone's radius [m].
+        cane_id: the target cane (pieces of other canes are never exempt).
+        jaw_obstacles: what the jaws are checked against inside this zone.
+        exempt: names of the pieces exempted (whole or in part).
+
+    """
+
+    target_id: str
+    p_base_cut: np.ndarray
+    radius: float
+    cane_id: str | None
+    jaw_obstacles: ObstacleSet
+    exempt: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Contact:
+    """A collision found by the checker: the robot geometry and what it touches."""
+
+    robot_geometry: str
+    other: str
+
+    def __str__(self) -> str:
+        """`robot part <-> obstacle`."""
+        return f"{self.robot_geometry} <-> {self.other}"
+
+
+class CollisionChecker:
+    """Collision and distance queries of one robot in one scene. One instance per thread."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        obstacles: VineObstacles | None = None,
+        *,
+        margin: float = 0.005,
+        jaw_geometries: tuple[str, ...] = DEFAULT_JAW_GEOMETRIES,
+        self_collision: bool = True,
+        convex_hulls: bool = True,
+    ) -> None:
+        """Prepare the checker; `margin` [m] is the clearance below which a contact counts.
+
+        With `convex_hulls`, each robot mesh is replaced by its convex hull: a superset of the
+        mesh (so no collision is missed) that coal tests much faster than the triangle mesh.
+        """
+        if margin < 0:
+            raise InvalidInputError(f"margin must be >= 0, got {margin}")
+        self.robot = robot
+        self.obstacles = obstacles or VineObstacles()
+        self.margin = margin
+        self.checks = 0
+        self._data = robot.model.createData()
+        self._geometry_data = robot.collision_data()
+        objects = robot.collision_model.geometryObjects
+        self._geometries = [
+            _convex_hull(obj.geometry) if convex_hulls else obj.geometry for obj in objects
+        ]
+        self._names = [obj.name for obj in objects]
+        self._local_centre, self._local_half = _local_boxes(self._geometries)
+        self._is_jaw = np.array([name.startswith(jaw_geometries) for name in self._names])
+        self._obstacles = ObstacleSet.of(self.obstacles.pieces, robot.T_world_base)
+        self._request = coal.CollisionRequest()
+        self._request.security_margin = margin
+        self._result = coal.CollisionResult()
+        pairs = self._allowed_self_pairs() if self_collision else []
+        self._self_pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+    # -- queries --------------------------------------------------------------------------------
+
+    def in_collision(self, q: np.ndarray, zone: ExceptionZone | None = None) -> bool:
+        """Whether configuration `q` collides (with the scene or with itself)."""
+        return self.contact(q, zone) is not None
+
+    def contact(self, q: np.ndarray, zone: ExceptionZone | None = None) -> Contact | None:
+        """The first collision found at `q`, or None when `q` is collision-free."""
+        found = self.path_contact(np.asarray(q, dtype=float)[None, :], zone)
+        return None if found is None else found[1]
+
+    def path_contact(
+        self, path: np.ndarray, zone: ExceptionZone | None = None
+    ) -> tuple[int, Contact] | None:
+        """The first configuration of `path` (K, nq) in collision, with its contact; None if free.
+
+        The configurations are culled together (one batch of numpy work for the whole path), then
+        coal tests the surviving pairs in the order of the path.
+        """
+        path = np.asarray(path, dtype=float).reshape(-1, self.robot.nq)
+        self.checks += len(path)
+        placements = [self._place(q) for q in path]
+        rotations = np.array([[p.rotation for p in row] for row in placements])
+        translations = np.array([[p.translation for p in row] for row in placements])
+        tests: list[tuple[int, int, int, int]] = []  # (k, kind, i, j): kind 0 scene 1 zone 2 self
+        for kind, (scene, rows) in enumerate(self._scene_rows(zone)):
+            tests += self._scene_candidates(rotations, translations, scene, rows, kind)
+        tests += self._self_candidates(rotations, translations)
+        tests.sort()
+        scenes = [scene for scene, _ in self._scene_rows(zone)]
+        for k, kind, i, j in tests:
+            if kind == 2:
+                g1, T1, g2, T2 = (
+                    self._geometries[i],
+                    placements[k][i],
+                    self._geometries[j],
+                    placements[k][j],
+                )
+                other = self._names[j]
+            else:
+                scene = scenes[kind]
+                g1, T1 = self._geometries[i], placements[k][i]
+                g2, T2, other = scene.pieces[j].geometry, scene.transforms[j], scene.pieces[j].name
+            if self._collide(g1, T1, g2, T2):
+                return k, Contact(self._names[i], other)
+        return None
+
+    def min_distance(self, q: np.ndarray, zone: ExceptionZone | None = None) -> float:
+        """Smallest distance [m] between the robot and the scene at `q` (negative: penetration).
+
+        Pieces whose bounding boxes are more than 0.5 m from a robot geometry's contribute that
+        box gap as a lower bound; inf for an empty scene.
+        """
+        placements = self._place(q)
+        lo, hi = self._world_boxes(*_frames(placements))
+        best = np.inf
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        for scene, rows in self._scene_rows(zone):
+            if not scene.pieces:
+                continue
+            for row in rows:
+                gap = _box_gap(lo[row], hi[row], scene.aabb_min, scene.aabb_max)
+                near = np.flatnonzero(gap < 0.5)
+                if len(near) < len(gap):
+                    best = min(best, float(np.min(np.delete(gap, near))))
+                for k in near:
+                    result.clear()
+                    coal.distance(
+                        self._geometries[row],
+                        placements[row],
+                        scene.pieces[k].geometry,
+                        scene.transforms[k],
+                        request,
+                        result,
+                    )
+                    best = min(best, float(result.min_distance))
+        return float(best)
+
+    def exception_zone(
+        self, *, target_id: str, p_base_cut: np.ndarray, radius: float, cane_id: str | None
+    ) -> ExceptionZone:
+        """The exception zone of a cut: the jaws' obstacle set with the cut's neighbourhood out."""
+        kept: list[ObstaclePiece] = []
+        exempt: list[str] = []
+        for piece in self.obstacles.pieces:
+            if not _may_exempt(piece, p_base_cut, radius, cane_id):
+                kept.append(piece)
+                continue
+            exempt.append(piece.name)
+            if piece.faces is not None:
+                cropped = _crop_mesh(piece, p_base_cut, radius)
+                if cropped is not None:
+                    kept.append(cropped)
+        jaw_obstacles = ObstacleSet.of(tuple(kept), self.robot.T_world_base)
+        return ExceptionZone(
+            target_id=target_id,
+            p_base_cut=np.asarray(p_base_cut, dtype=float),
+            radius=radius,
+            cane_id=cane_id,
+            jaw_obstacles=jaw_obstacles,
+            exempt=tuple(exempt),
+        )
+
+    # -- internals ------------------------------------------------------------------------------
+
+    def _place(self, q: np.ndarray) -> list[pin.SE3]:
+        model = self.robot.model
+        pin.framesForwardKinematics(model, self._data, q)
+        pin.updateGeometryPlacements(
+            model, self._data, self.robot.collision_model, self._geometry_data
+        )
+        return [placement.copy() for placement in self._geometry_data.oMg]
+
+    def _world_boxes(
+        self, rotations: np.ndarray, translations: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """World bounding boxes of the robot geometries, inflated by the margin, (G, 3) each."""
+        count = len(rotations) // len(self._geometries)
+        local_centre = np.tile(self._local_centre, (count, 1))[:, :, None]
+        local_half = np.tile(self._local_half, (count, 1))[:, :, None]
+        centre = np.matmul(rotations, local_centre)[:, :, 0] + translations
+        half = np.matmul(np.abs(rotations), local_half)[:, :, 0] + self.margin
+        return centre - half, centre + half
+
+    def _scene_rows(self, zone: ExceptionZone | None) -> list[tuple[ObstacleSet, np.ndarray]]:
+        """Which robot geometries are checked against which obstacle set."""
+        all_rows = np.arange(len(self._geometries))
+        if zone is None:
+            return [(self._obstacles, all_rows)]
+        return [
+            (self._obstacles, all_rows[~self._is_jaw]),
+            (zone.jaw_obstacles, all_rows[self._is_jaw]),
+        ]
+
+    def _scene_candidates(
+        self,
+        rotations: np.ndarray,
+        translations: np.ndarray,
+        scene: ObstacleSet,
+        rows: np.ndarray,
+        kind: int,
+    ) -> list[tuple[int, int, int, int]]:
+        """(k, kind, geometry, piece) pairs whose bounding sphere meets the geometry's box."""
+        if not scene.pieces or len(rows) == 0:
+            return []
+        R = rotations[:, rows].reshape(-1, 3, 3)
+        t = translations[:, rows].reshape(-1, 3)
+        local_centre = np.tile(self._local_centre[rows], (len(rotations), 1))
+        local_half = np.tile(self._local_half[rows], (len(rotations), 1))
+        centres = np.matmul(R, local_centre[:, :, None])[:, :, 0] + t
+        radii = np.linalg.norm(local_half, axis=1) + self.margin
+        query, piece = scene.near(centres, radii)
+        if len(query) == 0:
+            return []
+        offset = (scene.centre[piece] - t[query])[:, None, :]
+        local = np.matmul(offset, R[query])[:, 0, :] - local_centre[query]
+        outside = np.maximum(np.abs(local) - local_half[query], 0.0)
+        gap = np.sqrt((outside * outside).sum(axis=1)) - scene.bounding_radius[piece]
+        close = gap <= self.margin
+        k, g = np.divmod(query[close], len(rows))
+        return [
+            (int(a), kind, int(rows[b]), int(c)) for a, b, c in zip(k, g, piece[close], strict=True)
+        ]
+
+    def _self_candidates(
+        self, rotations: np.ndarray, translations: np.ndarray
+    ) -> list[tuple[int, int, int, int]]:
+        """(k, 2, i, j) robot pairs whose world boxes overlap at configuration k."""
+        if len(self._self_pairs) == 0:
+            return []
+        K, G = rotations.shape[:2]
+        lo, hi = self._world_boxes(rotations.reshape(-1, 3, 3), translations.reshape(-1, 3))
+        lo, hi = lo.reshape(K, G, 3), hi.reshape(K, G, 3)
+        first, second = self._self_pairs[:, 0], self._self_pairs[:, 1]
+        overlap = np.all(lo[:, first] <= hi[:, second], axis=2) & np.all(
+            lo[:, second] <= hi[:, first], axis=2
+        )
+        ks, ps = np.nonzero(overlap)
+        return [(int(k), 2, int(first[p]), int(second[p])) for k, p in zip(ks, ps, strict=True)]
+
+    def _collide(self, g1: object, T1: object, g2: object, T2: object) -> bool:
+        self._result.clear()
+        return bool(coal.collide(g1, T1, g2, T2, self._request, self._result))
+
+    def _allowed_self_pairs(self) -> list[tuple[int, int]]:
+        """Non-adjacent robot geometry pairs that are not already in contact at home."""
+        objects = self.robot.collision_model.geometryObjects
+        parents = self.robot.model.parents
+        pairs = []
+        for i in range(len(objects)):
+            for j in range(i + 1, len(objects)):
+                a, b = objects[i].parentJoint, objects[j].parentJoint
+                if a == b or parents[a] == b or parents[b] == a:
+                    continue
+                pairs.append((i, j))
+        placements = self._place(self.robot.q_home)
+        allowed = []
+        for i, j in pairs:
+            if self._collide(
+                self._geometries[i], placements[i], self._geometries[j], placements[j]
+            ):
+                logger.info(
+                    "%s and %s touch at home: their contact is not checked",
+                    self._names[i],
+                    self._names[j],
+                )
+                continue
+            allowed.append((i, j))
+        return allowed
+
+
+def _convex_hull(geometry: object) -> object:
+    """The convex hull of a BVH mesh (coal's convex representation); other shapes unchanged."""
+    if not isinstance(geometry, coal.BVHModelBase):
+        return geometry
+    geometry.buildConvexRepresentation(False)
+    return geometry.convex
+
+
+def _frames(placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations (G, 3, 3) and translations (G, 3) of placements."""
+    return (
+        np.array([p.rotation for p in placements]),
+        np.array([p.translation for p in placements]),
+    )
+
+
+def _local_boxes(geometries: list[object]) -> tuple[np.ndarray, np.ndarray]:
+    """Centre and half extents of each geometry's local bounding box, shapes (G, 3)."""
+    centres, halves = [], []
+    for geometry in geometries:
+        geometry.computeLocalAABB()  # type: ignore[attr-defined]
+        box = geometry.aabb_local  # type: ignore[attr-defined]
+        lo, hi = np.array(box.min_), np.array(box.max_)
+        centres.append((lo + hi) / 2.0)
+        halves.append((hi - lo) / 2.0)
+    return np.array(centres), np.array(halves)
+
+
+def _box_gap(lo: np.ndarray, hi: np.ndarray, lows: np.ndarray, highs: np.ndarray) -> np.ndarray:
+    """Distances [m] between one box and many boxes (0 where they overlap), shape (M,)."""
+    gap = np.maximum(np.maximum(lows - hi, lo - highs), 0.0)
+    distances: np.ndarray = np.linalg.norm(gap, axis=1)
+    return distances
+
+
+def _may_exempt(
+    piece: ObstaclePiece, p_base_cut: np.ndarray, radius: float, cane_id: str | None
+) -> bool:
+    if not piece.exemptible:
+        return False
+    if piece.cane_id is not None and cane_id is not None and piece.cane_id != cane_id:
+        return False
+    return piece.distance_to_point(p_base_cut) < radius
+
+
+def _crop_mesh(piece: ObstaclePiece, p_base_cut: np.ndarray, radius: float) -> ObstaclePiece | None:
+    """The mesh chunk without the triangles whose bounding sphere lies within `radius`."""
+    if piece.vertices is None or piece.faces is None:
+        return None
+    corners = piece.vertices[piece.faces]
+    centroid = corners.mean(axis=1)
+    spread = np.max(np.linalg.norm(corners - centroid[:, None, :], axis=2), axis=1)
+    inside = (np.linalg.norm(centroid - p_base_cut, axis=1) + spread < radius) & (spread < radius)
+    if not np.any(inside):
+        return piece
+    faces = piece.faces[~inside]
+    if len(faces) == 0:
+        return None
+    return mesh_piece(
+        piece.vertices,
+        faces,
+        name=f"{piece.name}/cropped",
+        exemptible=False,
+        cane_id=piece.cane_id,
+    )

@@ -1,0 +1,208 @@
+"""Cut candidates: the ways one target can be cut (roll variant x IK branch), each checked.
+
+For a target, each roll variant of the cut pose (the pose itself and, on a roll-symmetric shear,
+the pose turned by pi about the approach axis) is solved for distinct IK branches
+(`QPInverseKinematics.solve_branches`, approach within the cone). For each branch the realised cut
+pose (its forward kinematics) defines the approach line: the TCP is tracked by differential IK from
+the cut back to the pre-cut pose `standoff` metres back along the realised approach axis; the
+approach is that path reversed and the retreat is the path itself. A candidate is kept when the cut,
+the pre-cut (against the whole scene) and the densified approach path (with the cut's exception
+zone) are collision-free. A target without candidates gets the reason of its most common rejection.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from prunebot.planning.cartesian_path import densify, track_line
+from prunebot.planning.collision_world import CollisionChecker, ExceptionZone
+from prunebot.planning.cut_target import CutTarget
+from prunebot.planning.ik import IKSettings, QPInverseKinematics
+from prunebot.planning.planning_settings import CandidateSettings
+from prunebot.planning.robot import Robot
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class CutCandidate:
+    """One way to make a cut.
+
+    Attributes:
+        target_id: the target it cuts.
+        T_base_cut: the cut pose realised (roll variant, tilt within the cone).
+        q_cut: configuration at the cut, shape (nq,).
+        q_precut: configuration at the pre-cut pose, shape (nq,).
+        approach_path: configurations from the pre-cut to the cut, shape (K, nq).
+        approach_distance: TCP distance [m] from the pre-cut along the approach, shape (K,).
+        roll_flipped: the cut is made with the shear turned by pi about its approach axis.
+        approach_tilt: angle [rad] between the realised and the requested approach axes.
+        branch: index of the IK branch within its roll variant.
+
+    """
+
+    target_id: str
+    T_base_cut: pin.SE3
+    q_cut: np.ndarray
+    q_precut: np.ndarray
+    approach_path: np.ndarray
+    approach_distance: np.ndarray
+    roll_flipped: bool
+    approach_tilt: float
+    branch: int
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-ready summary (no dense path)."""
+        return {
+            "target_id": self.target_id,
+            "q_cut": [float(v) for v in self.q_cut],
+            "q_precut": [float(v) for v in self.q_precut],
+            "roll_flipped": self.roll_flipped,
+            "approach_tilt_deg": float(np.degrees(self.approach_tilt)),
+            "branch": self.branch,
+            "T_base_cut": [[float(v) for v in row] for row in self.T_base_cut.homogeneous],
+        }
+
+
+@dataclass(frozen=True)
+class TargetCandidates:
+    """The candidates of one target, or why there are none.
+
+    Attributes:
+        target: the target.
+        zone: its exception zone (jaws vs the target cane near the cut).
+        candidates: checked candidates, best first (closest to the seed).
+        rejections: how many candidates were rejected, by reason.
+
+    """
+
+    target: CutTarget
+    zone: ExceptionZone
+    candidates: list[CutCandidate]
+    rejections: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def reason(self) -> str | None:
+        """Why the target cannot be cut; None when it has a candidate."""
+        if self.candidates:
+            return None
+        if not self.rejections:
+            return "unreachable: no IK solution"
+        common = Counter(self.rejections).most_common(1)[0][0]
+        return f"no valid candidate; most common rejection: {common}"
+
+
+class CandidateGenerator:
+    """Builds the candidates of each target for one robot and one collision checker."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        checker: CollisionChecker,
+        settings: CandidateSettings,
+        *,
+        exception_radius: float,
+        check_step: float,
+        ik_settings: IKSettings | None = None,
+    ) -> None:
+        """Prepare the IK solvers; `check_step` [rad] is the dense collision-check step."""
+        self.robot = robot
+        self.checker = checker
+        self.settings = settings
+        self.exception_radius = exception_radius
+        self.check_step = check_step
+        base = ik_settings or IKSettings()
+        self._branch_ik = QPInverseKinematics(
+            robot,
+            base.model_copy(
+                update={
+                    "allow_roll_flip": False,
+                    "approach_cone_deg": settings.approach_cone_deg,
+                    "time_budget": settings.ik_time_budget,
+                    "random_seed": settings.random_seed,
+                }
+            ),
+        )
+
+    def for_target(self, target: CutTarget, q_seed: np.ndarray) -> TargetCandidates:
+        """Every checked candidate of `target` (up to `max_candidates`)."""
+        zone = self.checker.exception_zone(
+            target_id=target.id,
+            p_base_cut=target.p_base_cut,
+            radius=self.exception_radius,
+            cane_id=target.cane_id,
+        )
+        rejections: Counter[str] = Counter()
+        candidates: list[CutCandidate] = []
+        for flipped, T_variant in self._variants(target.T_base_cut):
+            branches = self._branch_ik.solve_branches(
+                T_variant, q_seed, n_solutions=self.settings.branches
+            )
+            if not branches.solutions:
+                rejections["no IK solution"] += 1
+            for index, solution in enumerate(branches.solutions):
+                candidate, reason = self._candidate(target, zone, solution.q, flipped, index)
+                if candidate is None:
+                    rejections[reason] += 1
+                    continue
+                candidates.append(candidate)
+        candidates.sort(key=lambda c: float(np.linalg.norm(c.q_precut - q_seed)))
+        kept = candidates[: self.settings.max_candidates]
+        logger.debug("%s: %d candidates, rejected %s", target.id, len(kept), dict(rejections))
+        return TargetCandidates(target, zone, kept, dict(rejections))
+
+    def _variants(self, T_base_cut: pin.SE3) -> list[tuple[bool, pin.SE3]]:
+        variants = [(False, T_base_cut)]
+        if self.settings.roll_flip and self.robot.roll_symmetric:
+            flip = pin.SE3(pin.utils.rotate("z", np.pi), np.zeros(3))
+            variants.append((True, T_base_cut * flip))
+        return variants
+
+    def _candidate(
+        self,
+        target: CutTarget,
+        zone: ExceptionZone,
+        q_cut: np.ndarray,
+        flipped: bool,
+        branch: int,
+    ) -> tuple[CutCandidate | None, str]:
+        s = self.settings
+        T_real = self.robot.tcp_pose(q_cut)
+        if self.checker.in_collision(q_cut, zone):
+            return None, "collision at the cut"
+        line = track_line(
+            self.robot,
+            q_cut,
+            T_real,
+            -T_real.rotation[:, 2],
+            length=s.standoff,
+            spacing=s.waypoint_spacing,
+            max_joint_step=s.max_joint_step,
+        )
+        if not line.success:
+            return None, f"approach line: {line.reason}"
+        q_precut = line.q_path[-1]
+        if self.checker.in_collision(q_precut):
+            return None, "collision at the pre-cut pose"
+        dense = densify(line.q_path, max_step=self.check_step)
+        hit = self.checker.path_contact(dense, zone)
+        if hit is not None:
+            return None, f"collision on the approach ({hit[1]})"
+        tilt = float(np.arccos(np.clip(T_real.rotation[:, 2] @ target.approach_base, -1.0, 1.0)))
+        candidate = CutCandidate(
+            target_id=target.id,
+            T_base_cut=T_real,
+            q_cut=q_cut.copy(),
+            q_precut=q_precut.copy(),
+            approach_path=line.q_path[::-1].copy(),
+            approach_distance=(s.standoff - line.distance)[::-1].copy(),
+            roll_flipped=flipped,
+            approach_tilt=tilt,
+            branch=branch,
+        )
+        return candidate, ""

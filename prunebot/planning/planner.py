@@ -1,0 +1,393 @@
+"""`plan_cuts`: cut targets + robot + scene -> a validated `CutPlan`.
+
+Stages: candidates (IK branches, approach lines, collision checks per target), dominance (cuts
+whose wood a lower cut removes are skipped), ordering (ruckig transit times between pre-cut
+states), transits (straight or RRTConnect), timing (ruckig / toppra) and the safety gate. When the
+gate or a transit fails for a cut, that cut is dropped with the reason and the plan is made again
+without it (at most `gate.max_replans` times); a plan that still fails raises `PlanningError`, so
+no unchecked trajectory is ever returned.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import time
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from prunebot.errors import InvalidInputError, PlanningError
+from prunebot.planning.collision_world import CollisionChecker, ExceptionZone
+from prunebot.planning.cut_candidates import CandidateGenerator, CutCandidate, TargetCandidates
+from prunebot.planning.cut_plan import CutPlan, PlannedCut, PlanStatistics, SkippedCut
+from prunebot.planning.cut_target import CutTarget, check_unique_ids
+from prunebot.planning.ordering import (
+    Ordering,
+    OrderingProblem,
+    dominated_cuts,
+    held_karp,
+    naive_ordering,
+    order_cuts,
+)
+from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.robot import Robot
+from prunebot.planning.safety_gate import GateReport, check_trajectory
+from prunebot.planning.timing import Hold, Limits, rest_to_rest, time_path, transit_duration
+from prunebot.planning.trajectory import JointTrajectory, PlannedSegment, assemble
+from prunebot.planning.transit import TransitPath, TransitPlanner
+from prunebot.planning.vine_obstacles import VineObstacles
+
+logger = logging.getLogger(__name__)
+
+Progress = Callable[[str, int, int], None]
+"""Called as (stage, done, total) while planning."""
+
+
+@dataclass
+class _Context:
+    robot: Robot
+    settings: PlanningSettings
+    checker: CollisionChecker
+    transit: TransitPlanner
+    limits: Limits
+    dt: float
+    q_start: np.ndarray
+    stage_times: dict[str, float]
+    transit_cache: dict[tuple[bytes, bytes], TransitPath]
+
+
+def plan_cuts(
+    targets: Sequence[CutTarget],
+    robot: Robot,
+    obstacles: VineObstacles | None = None,
+    settings: PlanningSettings | None = None,
+    *,
+    q_start: np.ndarray | None = None,
+    order_policy: str | None = None,
+    progress: Progress | None = None,
+) -> CutPlan:
+    """Plan every cut of `targets` for `robot` among `obstacles` (see the module docstring)."""
+    started = time.perf_counter()
+    settings = settings or PlanningSettings()
+    check_unique_ids(targets)
+    context = _context(robot, obstacles, settings, q_start)
+    report = progress or (lambda stage, done, total: None)
+    if context.checker.in_collision(context.q_start):
+        contact = context.checker.contact(context.q_start)
+        raise InvalidInputError(f"the start configuration is in collision ({contact})")
+    skipped: list[SkippedCut] = []
+    reachable = _candidates(context, targets, skipped, report)
+    policy = order_policy or settings.ordering.policy
+    replans = 0
+    while True:
+        plan = _attempt(context, reachable, skipped, policy, report)
+        cut_id, reason = plan.failure
+        if cut_id is None:
+            break
+        if replans >= settings.gate.max_replans or cut_id not in reachable:
+            raise PlanningError(f"the plan does not pass the safety gate: {reason}")
+        logger.info("dropping cut %s: %s", cut_id, reason)
+        skipped.append(SkippedCut(cut_id, reason))
+        reachable = {k: v for k, v in reachable.items() if k != cut_id}
+        replans += 1
+    return _finish(context, plan, skipped, replans, started, targets)
+
+
+@dataclass
+class _Attempt:
+    ordering: Ordering
+    naive_cost: float
+    optimal_cost: float | None
+    cuts: list[tuple[TargetCandidates, CutCandidate]]
+    trajectory: JointTrajectory | None
+    gate: object
+    failure: tuple[str | None, str]
+    dominated: dict[str, str]
+    transit_methods: Counter[str]
+
+
+def _context(
+    robot: Robot,
+    obstacles: VineObstacles | None,
+    settings: PlanningSettings,
+    q_start: np.ndarray | None,
+) -> _Context:
+    c = settings.collision
+    checker = CollisionChecker(
+        robot,
+        obstacles,
+        margin=c.margin,
+        jaw_geometries=c.jaw_geometries,
+        self_collision=c.self_collision,
+        convex_hulls=c.convex_hulls,
+    )
+    t = settings.transit
+    planner = TransitPlanner(
+        checker,
+        check_step=float(np.radians(t.check_step_deg)),
+        time_budget=t.rrt_time_budget,
+        simplify_time=t.simplify_time,
+        planner_range=t.rrt_range,
+        random_seed=t.random_seed,
+    )
+    timing = settings.timing
+    limits = Limits.of(
+        robot.limits,
+        velocity=timing.velocity_scale,
+        acceleration=timing.acceleration_scale,
+        jerk=timing.jerk_scale,
+    )
+    start = robot.q_home if q_start is None else robot.check_configuration(q_start)
+    return _Context(
+        robot,
+        settings,
+        checker,
+        planner,
+        limits,
+        1.0 / timing.rate_for(robot.name),
+        start.copy(),
+        {},
+        {},
+    )
+
+
+def _timed(context: _Context, stage: str) -> Callable[[], None]:
+    begun = time.perf_counter()
+
+    def stop() -> None:
+        context.stage_times[stage] = context.stage_times.get(stage, 0.0) + (
+            time.perf_counter() - begun
+        )
+
+    return stop
+
+
+def _candidates(
+    context: _Context,
+    targets: Sequence[CutTarget],
+    skipped: list[SkippedCut],
+    report: Progress,
+) -> dict[str, TargetCandidates]:
+    stop = _timed(context, "candidates")
+    s = context.settings
+    generator = CandidateGenerator(
+        context.robot,
+        context.checker,
+        s.candidates,
+        exception_radius=s.collision.exception_radius,
+        check_step=float(np.radians(s.transit.check_step_deg)),
+        ik_settings=s.ik,
+    )
+    reachable: dict[str, TargetCandidates] = {}
+    for i, target in enumerate(targets):
+        found = generator.for_target(target, context.q_start)
+        if found.reason is None:
+            reachable[target.id] = found
+        else:
+            skipped.append(SkippedCut(target.id, found.reason))
+        report("candidates", i + 1, len(targets))
+    stop()
+    return reachable
+
+
+def _attempt(
+    context: _Context,
+    reachable: dict[str, TargetCandidates],
+    skipped: list[SkippedCut],
+    policy: str,
+    report: Progress,
+) -> _Attempt:
+    dominated = dominated_cuts([c.target for c in reachable.values()])
+    active = [c for c in reachable.values() if c.target.id not in dominated]
+    stop = _timed(context, "ordering")
+    problem, nodes = _problem(context, active)
+    o = context.settings.ordering
+    ordering = order_cuts(
+        problem, policy=policy, time_budget=o.local_search_time, exact_max=o.exact_max_cuts
+    )
+    naive = naive_ordering(problem).cost if active else 0.0
+    optimal = held_karp(problem).cost if 0 < len(active) <= o.exact_max_cuts else None
+    stop()
+    report("ordering", 1, 1)
+    cuts = [(active[problem.group[m]], nodes[m]) for m in ordering.candidates]
+    attempt = _Attempt(ordering, naive, optimal, cuts, None, None, (None, ""), dominated, Counter())
+    stop = _timed(context, "transits+timing")
+    pieces = _pieces(context, cuts, attempt, report)
+    stop()
+    if attempt.failure[0] is not None:
+        return attempt
+    stop = _timed(context, "gate")
+    trajectory = assemble(pieces, context.robot.joint_names, rate_hz=1.0 / context.dt)
+    zones: dict[str, ExceptionZone] = {tc.target.id: tc.zone for tc, _ in cuts}
+    gate = check_trajectory(
+        trajectory, context.robot.limits, context.checker, zones, context.settings.gate
+    )
+    stop()
+    report("gate", 1, 1)
+    attempt.trajectory, attempt.gate = trajectory, gate
+    if not gate.passed:
+        first = gate.violations[0]
+        attempt.failure = (
+            first.cut_id,
+            f"safety gate: {first.check} at t = {first.t:.3f} s: {first.detail}",
+        )
+    return attempt
+
+
+def _problem(
+    context: _Context, active: list[TargetCandidates]
+) -> tuple[OrderingProblem, list[CutCandidate]]:
+    nodes = [c for tc in active for c in tc.candidates]
+    group = np.array([i for i, tc in enumerate(active) for _ in tc.candidates], dtype=np.int64)
+    m = len(nodes)
+    transit = np.zeros((m, m))
+    start, finish = np.zeros(m), np.zeros(m)
+    for a, node in enumerate(nodes):
+        start[a] = transit_duration(context.q_start, node.q_precut, context.limits, dt=context.dt)
+        if context.settings.return_home:
+            finish[a] = start[a]
+        for b in range(a + 1, m):
+            if group[a] != group[b]:
+                cost = transit_duration(
+                    node.q_precut, nodes[b].q_precut, context.limits, dt=context.dt
+                )
+                transit[a, b] = transit[b, a] = cost
+    targets = [tc.target for tc in active]
+    return OrderingProblem(targets, group, transit, start, finish), nodes
+
+
+def _pieces(
+    context: _Context,
+    cuts: list[tuple[TargetCandidates, CutCandidate]],
+    attempt: _Attempt,
+    report: Progress,
+) -> list[PlannedSegment]:
+    pieces: list[PlannedSegment] = []
+    q = context.q_start
+    s = context.settings
+    for i, (tc, candidate) in enumerate(cuts):
+        cut_id = tc.target.id
+        transit = _transit(context, q, candidate.q_precut)
+        if not transit.success:
+            attempt.failure = (cut_id, f"no transit to the pre-cut pose: {transit.reason}")
+            return pieces
+        attempt.transit_methods[transit.method] += 1
+        pieces += _transit_pieces(context, transit, cut_id)
+        approach = time_path(
+            candidate.approach_path,
+            context.limits,
+            dt=context.dt,
+            margin=s.timing.path_limit_margin,
+            gridpoints=s.timing.toppra_gridpoints,
+            tcp_distance=candidate.approach_distance,
+            tcp_speed=s.candidates.approach_speed,
+        )
+        retreat = time_path(
+            candidate.approach_path[::-1],
+            context.limits,
+            dt=context.dt,
+            margin=s.timing.path_limit_margin,
+            gridpoints=s.timing.toppra_gridpoints,
+            tcp_distance=(s.candidates.standoff - candidate.approach_distance)[::-1],
+            tcp_speed=s.candidates.approach_speed,
+        )
+        dwell = max(context.dt, round(s.candidates.dwell / context.dt) * context.dt)
+        pieces += [
+            PlannedSegment("approach", approach, cut_id, "toppra"),
+            PlannedSegment("cut", Hold(candidate.q_cut, dwell), cut_id, "hold"),
+            PlannedSegment("retreat", retreat, cut_id, "toppra"),
+        ]
+        q = candidate.q_precut
+        report("transits+timing", i + 1, len(cuts))
+    last_id = cuts[-1][0].target.id if cuts else None
+    goal = context.q_start if s.return_home or not cuts else q
+    if not np.allclose(goal, q):
+        transit = _transit(context, q, goal)
+        if not transit.success:
+            attempt.failure = (last_id, f"no transit back to the start: {transit.reason}")
+            return pieces
+        attempt.transit_methods[transit.method] += 1
+        pieces += _transit_pieces(context, transit, last_id)
+    if not pieces:
+        pieces.append(PlannedSegment("transit", Hold(q, context.dt), None, "hold"))
+    return pieces
+
+
+def _transit(context: _Context, q_from: np.ndarray, q_to: np.ndarray) -> TransitPath:
+    key = (q_from.tobytes(), q_to.tobytes())
+    if key not in context.transit_cache:
+        context.transit_cache[key] = context.transit.plan(q_from, q_to)
+    return context.transit_cache[key]
+
+
+def _transit_pieces(
+    context: _Context, transit: TransitPath, cut_id: str | None
+) -> list[PlannedSegment]:
+    if transit.method == "straight":
+        segment = rest_to_rest(
+            transit.waypoints[0], transit.waypoints[1], context.limits, dt=context.dt
+        )
+        return [PlannedSegment("transit", segment, cut_id, "ruckig")]
+    t = context.settings.transit
+    dense = _resample_polyline(transit.waypoints, step=t.spline_waypoint_step)
+    timed = time_path(
+        dense,
+        context.limits,
+        dt=context.dt,
+        margin=context.settings.timing.path_limit_margin,
+        gridpoints=context.settings.timing.toppra_gridpoints,
+    )
+    probe = timed.evaluate(np.linspace(0.0, timed.duration, 400))[0]
+    if context.transit.is_free(probe):
+        return [PlannedSegment("transit", timed, cut_id, "toppra+rrt")]
+    logger.debug("smoothed RRT path collides: timing each polyline edge from rest to rest")
+    return [
+        PlannedSegment(
+            "transit", rest_to_rest(a, b, context.limits, dt=context.dt), cut_id, "ruckig+rrt"
+        )
+        for a, b in zip(transit.waypoints[:-1], transit.waypoints[1:], strict=True)
+    ]
+
+
+def _resample_polyline(waypoints: np.ndarray, *, step: float) -> np.ndarray:
+    """Points along the polyline no further apart than `step` [rad] (vertices kept)."""
+    points = [waypoints[0]]
+    for a, b in itertools.pairwise(waypoints):
+        count = max(1, int(np.ceil(np.linalg.norm(b - a) / step)))
+        points.extend(a + (b - a) * f for f in np.linspace(0.0, 1.0, count + 1)[1:])
+    return np.array(points)
+
+
+def _finish(
+    context: _Context,
+    plan: _Attempt,
+    skipped: list[SkippedCut],
+    replans: int,
+    started: float,
+    targets: Sequence[CutTarget],
+) -> CutPlan:
+    if plan.trajectory is None:
+        raise PlanningError("internal: a plan without a trajectory passed")
+    skipped = skipped + [SkippedCut(k, v) for k, v in plan.dominated.items()]
+    events = {e.cut_id: e.t for e in plan.trajectory.events if e.kind == "shear_close"}
+    cuts = [PlannedCut(tc.target, c, events[tc.target.id]) for tc, c in plan.cuts]
+    notes = [] if targets else ["no cut targets were given: the plan holds the start pose"]
+    statistics = PlanStatistics(
+        stage_times=dict(context.stage_times),
+        planning_time=time.perf_counter() - started,
+        execution_time=plan.trajectory.duration,
+        ordering_method=plan.ordering.method,
+        ordering_cost=plan.ordering.cost,
+        naive_cost=plan.naive_cost,
+        optimal_cost=plan.optimal_cost,
+        transit_methods=dict(plan.transit_methods),
+        replans=replans,
+        collision_checks=context.checker.checks,
+    )
+    gate = plan.gate
+    if not isinstance(gate, GateReport) or not gate.passed:
+        raise PlanningError("internal: the safety gate did not pass")
+    return CutPlan(context.robot.name, cuts, skipped, plan.trajectory, gate, statistics, notes)

@@ -1,0 +1,132 @@
+"""Typed settings of the cut planner (config/planning.yaml). SI units: m, rad, s, Hz."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from pydantic import Field
+
+from prunebot.planning.ik import IKSettings
+from prunebot.resources import config_dir
+from prunebot.settings import Settings, load_settings
+
+
+class CandidateSettings(Settings):
+    """How each cut is approached: stand-off, dwell, speed cap, IK variants."""
+
+    standoff: float = Field(default=0.12, gt=0, description="Pre-cut distance back along z [m].")
+    dwell: float = Field(default=0.3, ge=0, description="Time the shear needs at the cut [s].")
+    approach_speed: float = Field(default=0.25, gt=0, description="TCP speed cap near vine [m/s].")
+    waypoint_spacing: float = Field(default=0.01, gt=0, description="Line waypoint step [m].")
+    max_joint_step: float = Field(
+        default=0.2, gt=0, description="Largest joint change between line waypoints [rad]."
+    )
+    roll_flip: bool = Field(default=True, description="Try roll + pi on a symmetric shear.")
+    approach_cone_deg: float = Field(
+        default=10.0, ge=0, lt=90, description="Approach-axis tolerance (squareness) [deg]."
+    )
+    branches: int = Field(default=2, ge=1, description="IK branches per roll variant.")
+    max_candidates: int = Field(default=4, ge=1, description="Candidates kept per cut.")
+    ik_time_budget: float = Field(default=0.01, gt=0, description="Per branch search [s].")
+    random_seed: int = 0
+
+
+class CollisionSettings(Settings):
+    """The collision checker and the exception zone at the cut."""
+
+    margin: float = Field(default=0.005, ge=0, description="Clearance counted as contact [m].")
+    exception_radius: float = Field(
+        default=0.04, gt=0, description="Jaws may touch the target cane this close to the cut [m]."
+    )
+    jaw_geometries: tuple[str, ...] = ("shear_blade", "shear_anvil")
+    self_collision: bool = True
+    convex_hulls: bool = Field(default=True, description="Check robot meshes as convex hulls.")
+    capsule_piece_length: float = Field(default=0.02, gt=0, description="Capsule split [m].")
+    mesh_chunk_size: float = Field(default=0.1, gt=0, description="Mesh chunk size [m].")
+
+
+class TransitSettings(Settings):
+    """Joint-space transits between cuts."""
+
+    check_step_deg: float = Field(
+        default=1.0, gt=0, description="Collision check every this much of the largest joint."
+    )
+    rrt_time_budget: float = Field(default=1.0, gt=0, description="RRTConnect time [s].")
+    simplify_time: float = Field(default=0.2, gt=0, description="Path simplification time [s].")
+    rrt_range: float = Field(default=0.0, ge=0, description="RRT step [rad]; 0 = OMPL's default.")
+    random_seed: int = Field(default=1, ge=1, description="OMPL seed (set once per process).")
+    spline_waypoint_step: float = Field(
+        default=0.05, gt=0, description="RRT polyline resampled every this many rad before timing."
+    )
+
+
+class TimingSettings(Settings):
+    """Time parameterisation and the controller rate."""
+
+    controller_rate_hz: dict[str, float] = Field(
+        default_factory=lambda: {"ur5_shear": 125.0, "panda_shear": 1000.0},
+        description="Sample rate per robot name.",
+    )
+    default_rate_hz: float = Field(default=125.0, gt=0)
+    velocity_scale: float = Field(default=1.0, gt=0, le=1, description="Fraction of limits.")
+    acceleration_scale: float = Field(default=1.0, gt=0, le=1)
+    jerk_scale: float = Field(default=1.0, gt=0, le=1)
+    path_limit_margin: float = Field(
+        default=0.95, gt=0, le=1, description="toppra segments use this fraction of the limits."
+    )
+    toppra_gridpoints: int = Field(default=100, ge=10)
+
+    def rate_for(self, robot_name: str) -> float:
+        """The controller sample rate [Hz] for `robot_name`."""
+        return self.controller_rate_hz.get(robot_name, self.default_rate_hz)
+
+
+class GateSettings(Settings):
+    """The safety gate's tolerances (see `safety_gate`)."""
+
+    position_tolerance: float = Field(default=1e-6, ge=0, description="Beyond limits [rad].")
+    relative_tolerance: float = Field(
+        default=1e-6, ge=0, description="Relative slack on velocity and acceleration limits."
+    )
+    jerk_tolerance: float = Field(
+        default=0.02, ge=0, description="Relative slack on the finite-difference jerk."
+    )
+    continuity_tolerance: float = Field(default=1e-6, ge=0, description="Joint jump [rad, rad/s].")
+    max_replans: int = Field(default=5, ge=0, description="Cuts dropped before the plan fails.")
+
+
+class OrderingSettings(Settings):
+    """How the cuts are ordered."""
+
+    policy: str = Field(default="optimal", description="optimal, bottom-up, top-down, ...")
+    exact_max_cuts: int = Field(default=8, ge=1, le=12, description="Held-Karp up to this many.")
+    local_search_time: float = Field(default=0.05, gt=0, description="2-opt/or-opt budget [s].")
+
+
+class PlanningSettings(Settings):
+    """Every setting of `plan_cuts`."""
+
+    return_home: bool = Field(default=True, description="End the plan at the start pose.")
+    candidates: CandidateSettings = CandidateSettings()
+    collision: CollisionSettings = CollisionSettings()
+    transit: TransitSettings = TransitSettings()
+    timing: TimingSettings = TimingSettings()
+    gate: GateSettings = GateSettings()
+    ordering: OrderingSettings = OrderingSettings()
+    ik: IKSettings = IKSettings()
+
+    @classmethod
+    def from_yaml(cls, path: Path) -> PlanningSettings:
+        """Load the `planning` section of a settings file (config/planning.yaml)."""
+        return load_settings(_PlanningSettingsFile, path).planning
+
+    @classmethod
+    def shipped(cls) -> PlanningSettings:
+        """The shipped defaults (config/planning.yaml)."""
+        return cls.from_yaml(config_dir() / "planning.yaml")
+
+
+class _PlanningSettingsFile(Settings):
+    version: Literal[1]
+    planning: PlanningSettings

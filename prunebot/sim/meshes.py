@@ -326,7 +326,7 @@ def wire_mesh(wire: Wire, *, sides: int = 6) -> TriMesh:
     """A straight wire as a thin tube."""
     points = np.array([[wire.x_m, wire.y0_m, wire.z_m], [wire.x_m, wire.y1_m, wire.z_m]])
     tube = Tube(points, np.full(2, wire.diameter_m / 2.0))
-    return tube_mesh(tube, sides=sides, max_ring_spacing_m=wire.y1_m - wire.y0_m)
+    return tube_mesh(tube, sides=sides, max_ring_spacing_m=0.1)
 
 
 def _outward(mesh: TriMesh) -> TriMesh:

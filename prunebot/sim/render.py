@@ -62,9 +62,11 @@ def projection_matrix(camera: CameraModel, *, near_m: float, far_m: float) -> Fl
     w, h = camera.width, camera.height
     P = np.zeros((4, 4))
     P[0, 0] = 2.0 * camera.fx / w
-    P[0, 2] = 1.0 - (2.0 * camera.cx + 1.0) / w
+    # TinyRenderer samples pixel column i at window x = i and image row j at window
+    # y = h - 1 - j (not at the centres + 0.5): these offsets put its samples on our centres.
+    P[0, 2] = 1.0 - 2.0 * camera.cx / w
     P[1, 1] = 2.0 * camera.fy / h
-    P[1, 2] = (2.0 * camera.cy + 1.0) / h - 1.0
+    P[1, 2] = (2.0 * camera.cy + 2.0) / h - 1.0
     P[2, 2] = -(far_m + near_m) / (far_m - near_m)
     P[2, 3] = -2.0 * far_m * near_m / (far_m - near_m)
     P[3, 2] = -1.0

@@ -1,0 +1,126 @@
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from prunebot.camera import CameraModel
+from prunebot.cli import run
+from prunebot.perception.coco import load_coco
+
+
+def test_generate_end_to_end(
+    tmp_path: Path, small_config: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "scene"
+    args = ["sim", "generate", "--seed", "4", "--out", str(out), "--robot", "panda"]
+    assert run([*args, "--config", str(small_config)]) == 0
+    for name in (
+        "scene.json",
+        "rgb.png",
+        "depth.png",
+        "depth.npy",
+        "camera.yaml",
+        "instances.json",
+        "ground_truth.json",
+        "meshes/trellis.obj",
+    ):
+        assert (out / name).is_file(), name
+    scene = json.loads((out / "scene.json").read_text())
+    assert len(list((out / "meshes").glob("*.obj"))) == len(scene["meshes"]["instances"]) + 1
+    camera = CameraModel.load_yaml(out / "camera.yaml")
+    assert (camera.width, camera.height) == (320, 180)
+    rgb = cv2.imread(str(out / "rgb.png"))
+    assert rgb.shape == (180, 320, 3)
+    depth = np.load(out / "depth.npy")
+    png = cv2.imread(str(out / "depth.png"), cv2.IMREAD_UNCHANGED)
+    assert png.dtype == np.uint16
+    assert np.allclose(png / 1000.0, depth, atol=6e-4)
+    segmentation = load_coco(out / "instances.json")
+    truth = json.loads((out / "ground_truth.json").read_text())
+    assert truth["cuts"] and {"x_px", "p_base", "tangent_base"} <= set(truth["cuts"][0])
+    assert len(segmentation.instances) > 10
+    # perception reads it
+    points = tmp_path / "points.json"
+    assert run(["perceive", "--coco", str(out / "instances.json"), "--out", str(points)]) == 0
+    assert json.loads(points.read_text())["pruning_points"]
+    # refuses to overwrite, unless --force
+    assert run([*args, "--config", str(small_config)]) == 2
+    assert "not empty" in capsys.readouterr().err
+    assert run([*args, "--config", str(small_config), "--force"]) == 0
+
+
+def test_same_seed_same_files(tmp_path: Path, small_config: Path) -> None:
+    outs = [tmp_path / "a", tmp_path / "b"]
+    for out in outs:
+        assert (
+            run(
+                [
+                    "sim",
+                    "generate",
+                    "--seed",
+                    "9",
+                    "--out",
+                    str(out),
+                    "--robot",
+                    "panda",
+                    "--config",
+                    str(small_config),
+                ]
+            )
+            == 0
+        )
+    for name in ("scene.json", "ground_truth.json", "instances.json", "rgb.png", "depth.npy"):
+        assert (outs[0] / name).read_bytes() == (outs[1] / name).read_bytes(), name
+    for mesh in (outs[0] / "meshes").glob("*.obj"):
+        assert mesh.read_bytes() == (outs[1] / "meshes" / mesh.name).read_bytes()
+
+
+@pytest.mark.parametrize("seed", ["abc", "-1", "1.5", str(2**63)])
+def test_bad_seed(tmp_path: Path, seed: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert run(["sim", "generate", "--seed", seed, "--out", str(tmp_path / "x")]) == 2
+    assert "seed" in capsys.readouterr().err
+
+
+def test_bad_config_key(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    config = tmp_path / "bad.yaml"
+    config.write_text("camera:\n  widht: 320\n", encoding="utf-8")
+    args = ["sim", "generate", "--seed", "1", "--out", str(tmp_path / "x"), "--config", str(config)]
+    assert run(args) == 2
+    assert "unknown key 'camera.widht'" in capsys.readouterr().err
+
+
+def test_output_holding_the_input_is_refused(
+    tmp_path: Path, small_config: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["sim", "generate", "--seed", "1", "--out", str(small_config.parent), "--force"]
+    assert run([*args, "--config", str(small_config)]) == 2
+    assert "holds the input" in capsys.readouterr().err
+
+
+def test_dataset(tmp_path: Path, small_config: Path) -> None:
+    out = tmp_path / "set"
+    args = ["sim", "dataset", "--n", "3", "--out", str(out), "--split", "0.67", "--robot", "panda"]
+    assert run([*args, "--config", str(small_config)]) == 0
+    train = json.loads((out / "train.json").read_text())
+    val = json.loads((out / "val.json").read_text())
+    assert (len(train["images"]), len(val["images"])) == (2, 1)
+    ids = [a["id"] for a in train["annotations"] + val["annotations"]]
+    assert len(ids) == len(set(ids))
+    for image in train["images"] + val["images"]:
+        assert (out / image["file_name"]).is_file()
+        assert load_coco(
+            out / ("train.json" if image in train["images"] else "val.json"), image_id=image["id"]
+        ).instances
+
+
+def test_view_without_a_display(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert run(["sim", "view", "--seed", "1", "--robot", "panda"]) == 2
+    assert "display" in capsys.readouterr().err

@@ -35,7 +35,7 @@ checks:
 pruning:
   policy: spur        # spur: cut just above the last kept node; guyot: renew a Guyot head
   nodes_to_keep: 2
-  guyot:              # used when policy is guyot (docs/perception.md, "Guyot pruning")
+  guyot:              # used when policy is guyot (docs/datasets.md, "Guyot pruning")
     cane_nodes: 8                   # buds kept on next year's cane
     spur_nodes: 2                   # buds kept on the renewal spur
     shoot_depth: 2                  # cordon 0 -> last year's spur and cane 1 -> shoots 2

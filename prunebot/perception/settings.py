@@ -84,7 +84,9 @@ class CheckSettings(Settings):
 
 
 class GuyotSettings(Settings):
-    """Guyot (cane) pruning: renew the head with one cane and one spur (see docs/perception.md).
+    """Guyot (cane) pruning: renew the head with one cane and one spur.
+
+    The rules are `pruning_policy.GuyotPruningPolicy`'s (docs/datasets.md, "Guyot pruning").
 
     Attributes:
         cane_nodes: nodes (buds) kept on the shoot chosen as next year's cane.

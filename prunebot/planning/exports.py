@@ -95,9 +95,9 @@ def ros2_message(trajectory: JointTrajectory) -> dict[str, object]:
 
 def write_ros2_yaml(plan: CutPlan, path: Path) -> None:
     """trajectory_ros2.yaml."""
-    path.write_text(
-        yaml.safe_dump(ros2_message(plan.trajectory), sort_keys=False), encoding="utf-8"
-    )
+    dumper = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml when available: faster
+    text = yaml.dump(ros2_message(plan.trajectory), Dumper=dumper, sort_keys=False)
+    path.write_text(text, encoding="utf-8")
 
 
 def urscript_program(plan: CutPlan) -> str:

@@ -80,6 +80,7 @@ def plan_cuts(
         raise InvalidInputError(f"the start configuration is in collision ({contact})")
     skipped: list[SkippedCut] = []
     reachable = _candidates(context, targets, skipped, report)
+    skipped = _prefer_dominance(targets, reachable, skipped)
     policy = order_policy or settings.ordering.policy
     replans = 0
     while True:
@@ -191,6 +192,21 @@ def _candidates(
         report("candidates", i + 1, len(targets))
     stop()
     return reachable
+
+
+def _prefer_dominance(
+    targets: Sequence[CutTarget],
+    reachable: dict[str, TargetCandidates],
+    skipped: list[SkippedCut],
+) -> list[SkippedCut]:
+    """An unreachable cut whose wood a reachable cut removes is reported as dominated."""
+    by_id = {t.id: t for t in targets}
+    done = [c.target for c in reachable.values()]
+    result = []
+    for entry in skipped:
+        reason = dominated_cuts([*done, by_id[entry.target_id]]).get(entry.target_id)
+        result.append(SkippedCut(entry.target_id, reason) if reason else entry)
+    return result
 
 
 def _attempt(

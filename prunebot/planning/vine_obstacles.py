@@ -118,7 +118,8 @@ def load_mesh_triangles(path: Path, *, scale: float = 1.0) -> tuple[np.ndarray, 
     if bvh.num_tris == 0:
         raise ObstacleFileError(f"{path}: the mesh has no triangles")
     vertices = np.asarray(bvh.vertices(), dtype=float).reshape(-1, 3)
-    faces = np.array([list(bvh.tri_indices(i)) for i in range(bvh.num_tris)], dtype=np.int64)
+    triangles = (bvh.tri_indices(i) for i in range(bvh.num_tris))
+    faces = np.array([[t[0], t[1], t[2]] for t in triangles], dtype=np.int64)
     return vertices, faces
 
 

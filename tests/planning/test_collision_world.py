@@ -1,0 +1,84 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from prunebot.errors import ObstacleFileError
+from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.robot import Robot
+from prunebot.planning.vine_obstacles import (
+    VineObstacles,
+    cane_pieces,
+    cylinder_mesh,
+    write_obj,
+)
+
+
+def _cane_at_tcp(robot: Robot, *, cane_id: str = "c") -> tuple[VineObstacles, np.ndarray]:
+    """A vertical cane through the home TCP (between the jaws)."""
+    p = robot.tcp_pose(robot.q_home).translation
+    pieces = cane_pieces(
+        [p - np.array([0, 0, 0.2]), p + np.array([0, 0, 0.2])],
+        radius=0.004,
+        cane_id=cane_id,
+        max_length=0.02,
+    )
+    return VineObstacles(tuple(pieces)), p
+
+
+def test_exception_zone_lets_only_the_jaws_touch_the_target_cane(ur5: Robot) -> None:
+    obstacles, p = _cane_at_tcp(ur5)
+    checker = CollisionChecker(ur5, obstacles, margin=0.0)
+    # The cane sits between the open jaws but touches them through the 8-sided jaw boxes? It must
+    # collide when the jaws are widened by a margin, and never with the exception zone.
+    wide = CollisionChecker(ur5, obstacles, margin=0.02)
+    assert wide.in_collision(ur5.q_home)
+    zone = wide.exception_zone(target_id="t", p_base_cut=p, radius=0.04, cane_id="c")
+    assert not wide.in_collision(ur5.q_home, zone)
+    other = wide.exception_zone(target_id="t", p_base_cut=p, radius=0.04, cane_id="another")
+    assert wide.in_collision(ur5.q_home, other)
+    assert checker.min_distance(ur5.q_home) > 0.0
+
+
+def test_body_is_never_exempt(ur5: Robot) -> None:
+    p = ur5.tcp_pose(ur5.q_home)
+    body = p.translation - 0.12 * p.rotation[:, 2]  # inside the shear body
+    pieces = cane_pieces(
+        [body - np.array([0, 0, 0.1]), body + np.array([0, 0, 0.1])],
+        radius=0.004,
+        cane_id="c",
+        max_length=0.02,
+    )
+    checker = CollisionChecker(ur5, VineObstacles(tuple(pieces)))
+    zone = checker.exception_zone(target_id="t", p_base_cut=body, radius=0.05, cane_id="c")
+    contact = checker.contact(ur5.q_home, zone)
+    assert contact is not None and contact.robot_geometry.startswith("shear_body")
+
+
+def test_obj_mesh_and_capsules_agree(ur5: Robot, tmp_path: Path) -> None:
+    p = ur5.tcp_pose(ur5.q_home).translation
+    path = tmp_path / "vine.obj"
+    write_obj(
+        path,
+        [
+            cylinder_mesh(
+                p + np.array([0.1, -0.2, -0.3]), p + np.array([0.1, 0.2, 0.3]), radius=0.02
+            )
+        ],
+    )
+    mesh = VineObstacles.from_file(path)
+    checker = CollisionChecker(ur5, mesh)
+    rng = np.random.default_rng(0)
+    hits = [checker.in_collision(ur5.q_home + rng.normal(0, 0.2, 6)) for _ in range(40)]
+    assert any(hits) and not all(hits)
+
+
+def test_bad_obstacle_files(tmp_path: Path) -> None:
+    bad = tmp_path / "vine.txt"
+    bad.write_text("x")
+    with pytest.raises(ObstacleFileError, match="unknown obstacle file type"):
+        VineObstacles.from_file(bad)
+    desc = tmp_path / "vine.yaml"
+    desc.write_text("version: 1\nvine: {canes: [{id: a, radius: -1, points: [[0,0,0],[0,0,1]]}]}\n")
+    with pytest.raises(ObstacleFileError, match="radius"):
+        VineObstacles.from_file(desc)

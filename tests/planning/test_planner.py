@@ -1,0 +1,57 @@
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from prunebot.errors import InvalidInputError
+from prunebot.planning.cut_plan import CutPlan
+from prunebot.planning.cut_target import CutTarget
+from prunebot.planning.planner import plan_cuts
+from prunebot.planning.robot import Robot
+from prunebot.planning.synthetic_vine import SyntheticVine
+from prunebot.planning.vine_obstacles import VineObstacles
+
+
+def test_plan_passes_the_gate_and_skips_the_dominated_cut(
+    small_plan: CutPlan, small_vine: SyntheticVine
+) -> None:
+    assert small_plan.gate.passed and small_plan.gate.samples == len(small_plan.trajectory.t)
+    child = next(t for t in small_vine.targets if t.ancestor_ids)
+    skipped = {s.target_id: s.reason for s in small_plan.skipped}
+    assert "dominated" in skipped[child.id]
+    assert child.id not in {c.target.id for c in small_plan.cuts}
+    kinds = [s.kind for s in small_plan.trajectory.segments]
+    assert kinds[:4] == ["transit", "approach", "cut", "retreat"] and kinds[-1] == "transit"
+    closes = [e for e in small_plan.trajectory.events if e.kind == "shear_close"]
+    assert len(closes) == len(small_plan.cuts)
+    # The TCP is at the cut pose when the shear closes.
+    for cut in small_plan.cuts:
+        i = int(np.argmin(np.abs(small_plan.trajectory.t - cut.t_shear_close)))
+        q = small_plan.trajectory.q[i]
+        assert np.allclose(q, cut.candidate.q_cut, atol=1e-6)
+    assert small_plan.statistics.optimal_cost == pytest.approx(small_plan.statistics.ordering_cost)
+
+
+def test_unreachable_cut_gets_a_reason(
+    ur5: Robot, small_obstacles: VineObstacles, small_vine: SyntheticVine
+) -> None:
+    far = CutTarget(id="far", T_base_cut=pin.SE3(np.eye(3), np.array([3.0, 0.0, 0.4])), cane_id="x")
+    plan = plan_cuts([small_vine.targets[0], far], ur5, small_obstacles)
+    reasons = {s.target_id: s.reason for s in plan.skipped}
+    assert "no IK solution" in reasons["far"] or "unreachable" in reasons["far"]
+    assert [c.target.id for c in plan.cuts] == [small_vine.targets[0].id]
+
+
+def test_empty_target_list_gives_a_clear_note(ur5: Robot) -> None:
+    plan = plan_cuts([], ur5)
+    assert plan.cuts == [] and plan.gate.passed
+    assert "no cut targets" in plan.notes[0]
+    assert np.allclose(plan.trajectory.q, ur5.q_home)
+
+
+def test_start_in_collision_is_misuse(ur5: Robot) -> None:
+    from prunebot.planning.vine_obstacles import box_piece
+
+    p = ur5.tcp_pose(ur5.q_home).translation
+    obstacles = VineObstacles((box_piece(p, np.array([0.1, 0.1, 0.1]), name="b"),))
+    with pytest.raises(InvalidInputError, match="start configuration"):
+        plan_cuts([], ur5, obstacles)

@@ -1,0 +1,58 @@
+import numpy as np
+
+from prunebot.planning.robot import Robot
+from prunebot.planning.timing import Limits, rest_to_rest, time_path
+
+
+def _check(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, dt: float, limits: Limits) -> None:
+    assert np.all(np.abs(qd) <= limits.velocity * (1 + 1e-6))
+    assert np.all(np.abs(qdd) <= limits.acceleration * (1 + 1e-6))
+    assert np.all(np.abs(np.diff(qdd, axis=0)) / dt <= limits.jerk * 1.02)
+    # Positions integrate the velocities (no hidden jump).
+    assert np.allclose(np.diff(q, axis=0), (qd[1:] + qd[:-1]) / 2 * dt, atol=1e-4)
+
+
+def test_toppra_path_sampled_densely_stays_within_limits(ur5: Robot) -> None:
+    limits = Limits.of(ur5.limits)
+    rng = np.random.default_rng(1)
+    waypoints = ur5.q_home + np.cumsum(rng.normal(0, 0.15, (8, 6)), axis=0)
+    waypoints = np.vstack((waypoints, waypoints[-1]))  # a duplicate is removed
+    segment = time_path(waypoints, limits, dt=0.008, margin=0.95)
+    dt = 0.001
+    t = np.arange(0.0, segment.duration + dt / 2, dt)
+    q, qd, qdd = segment.evaluate(t)
+    _check(q, qd, qdd, dt, limits)
+    assert np.allclose(q[0], waypoints[0]) and np.allclose(q[-1], waypoints[-1], atol=1e-9)
+    assert np.allclose(qd[[0, -1]], 0.0) and np.allclose(qdd[[0, -1]], 0.0, atol=1e-9)
+
+
+def test_tcp_speed_cap_slows_the_path(ur5: Robot) -> None:
+    limits = Limits.of(ur5.limits)
+    waypoints = ur5.q_home + np.linspace(0, 1, 13)[:, None] * np.array([0.1, 0.05, 0, 0, 0, 0])
+    free = time_path(waypoints, limits, dt=0.008, margin=0.95)
+    capped = time_path(
+        waypoints,
+        limits,
+        dt=0.008,
+        margin=0.95,
+        tcp_distance=np.linspace(0, 0.12, 13),
+        tcp_speed=0.05,
+    )
+    assert capped.duration > free.duration
+    assert capped.duration >= 0.12 / 0.05
+
+
+def test_ruckig_segments_join_with_continuous_velocity(ur5: Robot) -> None:
+    limits = Limits.of(ur5.limits)
+    dt = 0.008
+    a, b, c = ur5.q_home, ur5.q_home + 0.4, ur5.q_home - np.array([0.3, 0.1, 0, 0.2, 0, 1.0])
+    first, second = rest_to_rest(a, b, limits, dt=dt), rest_to_rest(b, c, limits, dt=dt)
+    assert abs(first.duration / dt - round(first.duration / dt)) < 1e-9
+    t1 = np.arange(0, first.duration + dt / 2, dt)
+    t2 = np.arange(0, second.duration + dt / 2, dt)
+    q1, qd1, qdd1 = first.evaluate(t1)
+    q2, qd2, qdd2 = second.evaluate(t2)
+    assert np.allclose(q1[-1], q2[0]) and np.allclose(qd1[-1], qd2[0]) and np.allclose(qd1[-1], 0)
+    q, qd, qdd = (np.vstack((x[:-1], y)) for x, y in ((q1, q2), (qd1, qd2), (qdd1, qdd2)))
+    _check(q, qd, qdd, dt, limits)
+    assert np.max(np.abs(np.diff(qd, axis=0))) <= np.max(limits.acceleration) * dt * (1 + 1e-6)

@@ -1,0 +1,33 @@
+import numpy as np
+
+from prunebot.planning.cartesian_path import densify
+from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.robot import Robot
+from prunebot.planning.transit import TransitPlanner
+from prunebot.planning.vine_obstacles import VineObstacles, box_piece
+
+
+def test_colliding_straight_transit_is_replanned_collision_free(ur5: Robot) -> None:
+    q_a = ur5.q_home.copy()
+    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
+    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
+    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
+    checker = CollisionChecker(ur5, VineObstacles((wall,)))
+    planner = TransitPlanner(
+        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
+    )
+    assert not planner.is_free(np.vstack((q_a, q_b)))
+    path = planner.plan(q_a, q_b)
+    assert path.success and path.method == "rrt"
+    assert np.allclose(path.waypoints[0], q_a) and np.allclose(path.waypoints[-1], q_b)
+    # Oracle: four times denser than the planner's own check.
+    dense = densify(path.waypoints, max_step=np.radians(0.25))
+    assert not any(checker.in_collision(q) for q in dense)
+
+
+def test_free_transit_is_straight(ur5: Robot) -> None:
+    planner = TransitPlanner(
+        CollisionChecker(ur5), check_step=np.radians(1.0), time_budget=1.0, simplify_time=0.1
+    )
+    path = planner.plan(ur5.q_home, ur5.q_home + 0.2)
+    assert path.method == "straight" and len(path.waypoints) == 2

@@ -36,6 +36,8 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.ik --robot panda --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_panda.json
 	$(BIN)/python -m benchmarks.ik --robot panda --frame panda_link8 --n $(BENCH_N) --seed 0 --json $(BENCH_OUT)/ik_panda_link8.json
 	$(BIN)/python -m benchmarks.plant_graph --json $(BENCH_OUT)/plant_graph.json
+	$(BIN)/python -m benchmarks.sim --json $(BENCH_OUT)/sim.json
+	$(BIN)/python -m benchmarks.planning_core --json $(BENCH_OUT)/planning_core.json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache

@@ -47,3 +47,19 @@ planning:
     policy: optimal              # optimal, bottom-up, top-down, left-to-right
     exact_max_cuts: 8            # Held-Karp up to this many cuts, local search beyond
     local_search_time: 0.05      # [s] 2-opt / or-opt budget
+  localisation:                  # pruning points + depth -> cut poses (localisation.py)
+    depth:                       # robust depth of the cane's own mask pixels near a point
+      window_px: 3               # [px] half side of the first window (doubles when too few)
+      max_window_px: 24          # [px] largest half side
+      min_valid_pixels: 3
+      min_depth_m: 0.05          # [m] nearer depths are invalid
+      max_depth_m: 5.0           # [m] farther depths are invalid
+      front_quantile: 0.1        # this quantile of the valid depths is the cane's front
+      behind_tolerance_m: 0.02   # [m] depths further behind the front are background
+    approach: camera_ray         # camera_ray (along the ray through the cut) or fixed
+    fixed_approach_base: [1.0, 0.0, 0.0]   # approach direction in the base frame (fixed)
+    surface_to_centreline: true  # move points from the visible surface to the cane axis
+    radius_window_px: 2          # [px] search for the mask's half width around the cut
+    min_radius_m: 0.001          # [m] reported cane radius is clipped to this range
+    max_radius_m: 0.03
+    selected_only: true          # localise only the points the pruning policy selected

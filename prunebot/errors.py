@@ -122,3 +122,31 @@ class CyclicParentLinkError(ParentLinkError):
 
 class CoordinateOutOfImageError(AnnotationFormatError):
     """An annotated point that lies outside the image; the message gives the point and the size."""
+
+
+class SegmenterError(PrunebotError):
+    """The segmentation network cannot be built, trained or run as asked."""
+
+
+class TrainingDataError(SegmenterError, DatasetError):
+    """A training or evaluation dataset (folder layout, COCO file, image) that cannot be used."""
+
+
+class WeightsFileError(SegmenterError, ConfigError):
+    """A weights or checkpoint file that is unreadable or does not fit the model asked for."""
+
+
+class TrainingDivergedError(SegmenterError):
+    """The training loss became NaN or infinite; the message gives the iteration and the losses."""
+
+
+class DeviceError(SegmenterError, DependencyError):
+    """A torch device (--device) that does not exist on this machine."""
+
+
+class OutputExistsError(OutputPathError):
+    """An output file that exists already; pass --force to replace it."""
+
+
+class DepthImageError(InvalidInputError):
+    """A depth image that cannot be read or does not fit the camera (size, type, unit)."""

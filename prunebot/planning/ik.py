@@ -152,6 +152,7 @@ class IKBranches:
         attempts: seeds tried.
         iterations: QP iterations over all attempts.
         reason: why no solution was found (None when there is at least one).
+
     """
 
     solutions: list[IKResult]

@@ -8,6 +8,7 @@ from typing import Literal
 from pydantic import Field
 
 from prunebot.planning.ik import IKSettings
+from prunebot.planning.localisation import LocalisationSettings
 from prunebot.resources import config_dir
 from prunebot.settings import Settings, load_settings
 
@@ -115,6 +116,7 @@ class PlanningSettings(Settings):
     gate: GateSettings = GateSettings()
     ordering: OrderingSettings = OrderingSettings()
     ik: IKSettings = IKSettings()
+    localisation: LocalisationSettings = LocalisationSettings()
 
     @classmethod
     def from_yaml(cls, path: Path) -> PlanningSettings:

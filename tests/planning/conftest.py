@@ -32,3 +32,25 @@ def small_obstacles(
 @pytest.fixture(scope="session")
 def small_plan(ur5: Robot, small_vine: SyntheticVine, small_obstacles: VineObstacles) -> CutPlan:
     return plan_cuts(small_vine.targets, ur5, small_obstacles, PlanningSettings())
+
+
+SIM_SCENE_SETTINGS = {
+    "camera": {"width": 640, "height": 360},
+    "scene": {"other_rows": 0},
+    "render": {"texture_size_px": 64},
+}
+"""A small simulated capture (noise and degradation off, as shipped), fast to render."""
+
+
+@pytest.fixture(scope="session")
+def sim_scene(ur5: Robot, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A simulated scene folder (seed 3, UR5, 640 x 360) written once per session."""
+    from prunebot.resources import robots_dir
+    from prunebot.sim.generate import simulate, write_scene
+    from prunebot.sim.vine_settings import SimSettings
+
+    settings = SimSettings.model_validate(SIM_SCENE_SETTINGS)
+    capture = simulate(settings, seed=3, robot=ur5, robot_dir=robots_dir())
+    out = Path(tmp_path_factory.mktemp("scene")) / "seed3"
+    write_scene(capture, settings, out)
+    return out

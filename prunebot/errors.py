@@ -150,3 +150,51 @@ class OutputExistsError(OutputPathError):
 
 class DepthImageError(InvalidInputError):
     """A depth image that cannot be read or does not fit the camera (size, type, unit)."""
+
+
+class SegmenterError(PrunebotError):
+    """The segmentation network cannot be built, trained or run as asked."""
+
+
+class TrainingDataError(SegmenterError, DatasetError):
+    """A training or evaluation dataset (folder layout, COCO file, image) that cannot be used."""
+
+
+class WeightsFileError(SegmenterError, ConfigError):
+    """A weights or checkpoint file that is unreadable or does not fit the model asked for."""
+
+
+class TrainingDivergedError(SegmenterError):
+    """The training loss became NaN or infinite; the message gives the iteration and the losses."""
+
+
+class DeviceError(SegmenterError, DependencyError):
+    """A torch device (--device) that does not exist on this machine."""
+
+
+class OutputExistsError(OutputPathError):
+    """An output file that exists already; pass --force to replace it."""
+
+
+class DepthImageError(InvalidInputError):
+    """A depth image that cannot be read or does not fit the camera (size, type, unit)."""
+
+
+class ValidationInputError(ConfigError):
+    """A plan or scene folder that cannot be validated as given; the message names the file."""
+
+
+class PlanFolderError(ValidationInputError):
+    """A plan folder with a missing or malformed plan.json / trajectory file."""
+
+
+class SceneFolderError(ValidationInputError):
+    """A scene folder with a missing or malformed scene.json / ground_truth.json."""
+
+
+class RobotMismatchError(ValidationInputError):
+    """A plan made for another robot than the one it is validated with (name or joints differ)."""
+
+
+class MeasurementFileError(ValidationInputError):
+    """A measured blade-angle CSV (roll tuning) that is malformed; names the row and column."""

@@ -1,32 +1,45 @@
-"""The `prunebot plan` command: cut targets in, a validated, exported cut plan out.
+"""The `prunebot plan` command: cut targets (or an RGB-D capture) in, a validated plan out.
 
-Inputs are resolved by a small registry of input modes (`INPUT_MODES`): each mode reads its own
-options into a `PlanInputs` (targets + obstacles). Today there is one, `targets` (a targets.json
-file and an optional vine file); a scene folder or RGB-D images can be added later as new options
-plus a new mode, without changing the existing options.
+Inputs are resolved by a small registry of input modes (`INPUT_MODES`); each mode reads its own
+options into a `PlanInputs` (targets + obstacles + start configuration):
+- `targets`: a targets.json file and an optional vine file (`--vine`);
+- `scene`: a simulated scene folder (`--scene`): its rgb/depth/camera.yaml/instances.json go
+  through perception and localisation, the robot and start configuration come from scene.json
+  (the ground truth is never read);
+- `images`: a real capture (`--rgb --depth --camera --segmentation`), perceived and localised.
+The collision scene of the perceiving modes comes from `OBSTACLE_SOURCES` (`--obstacles`):
+`scene` (the scene folder's meshes), `none`, or a `--vine` file when one is given.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import json
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from prunebot.errors import InvalidInputError
+from prunebot.errors import InvalidInputError, NotFoundError
+from prunebot.perception.settings import PerceptionSettings, load_perception_settings
 from prunebot.planning.cut_plan import CutPlan
-from prunebot.planning.cut_target import CutTarget, load_targets
+from prunebot.planning.cut_target import CutTarget, load_targets, save_targets
 from prunebot.planning.exports import default_formats, write_exports
+from prunebot.planning.localisation import Localisation
+from prunebot.planning.observation import Observation, ObservedCuts, observe_cuts
 from prunebot.planning.ordering import ORDER_POLICIES
+from prunebot.planning.planner import Progress as ProgressCallback
 from prunebot.planning.planner import plan_cuts
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.robot import Robot
+from prunebot.planning.sim_scene import SimScene
 from prunebot.planning.vine_obstacles import VineObstacles
 from prunebot.resources import config_dir
 
@@ -38,33 +51,192 @@ class PlanRequest:
     targets: Path | None
     vine: Path | None
     settings: PlanningSettings
+    scene: Path | None = None
+    rgb: Path | None = None
+    depth: Path | None = None
+    camera: Path | None = None
+    segmentation: Path | None = None
+    obstacles: str | None = None
+    perception: PerceptionSettings = field(default_factory=PerceptionSettings)
+    robot: str | None = None
 
 
 @dataclass(frozen=True)
 class PlanInputs:
-    """What the planner needs, whatever the input mode."""
+    """What the planner needs, whatever the input mode.
+
+    Attributes:
+        targets: the cut targets.
+        obstacles: the collision scene.
+        files: the input files (never overwritten by the exports).
+        robot: the robot to plan for (a shipped name or a YAML path).
+        q_start: the start configuration [rad] (None: the robot's home).
+        observed: perception and localisation, for the perceiving modes.
+        obstacle_source: where the obstacles came from.
+
+    """
 
     targets: list[CutTarget]
     obstacles: VineObstacles
     files: list[Path] = field(default_factory=list)
+    robot: str = "ur5"
+    q_start: np.ndarray | None = None
+    observed: ObservedCuts | None = None
+    obstacle_source: str = "none"
 
 
-def _targets_mode(request: PlanRequest) -> PlanInputs:
+@dataclass(frozen=True)
+class ObstacleRequest:
+    """What an obstacle source may use."""
+
+    request: PlanRequest
+    scene: SimScene | None
+    observation: Observation
+    observed: ObservedCuts
+
+
+def _vine_file(request: PlanRequest) -> VineObstacles:
+    if request.vine is None:
+        return VineObstacles()
+    c = request.settings.collision
+    return VineObstacles.from_file(
+        request.vine, piece_length=c.capsule_piece_length, chunk_size=c.mesh_chunk_size
+    )
+
+
+def _scene_obstacles(source: ObstacleRequest) -> VineObstacles:
+    if source.scene is None:
+        raise InvalidInputError("--obstacles scene needs --scene (a simulated scene folder)")
+    return source.scene.obstacles(chunk_size=source.request.settings.collision.mesh_chunk_size)
+
+
+OBSTACLE_SOURCES: dict[str, Callable[[ObstacleRequest], VineObstacles]] = {
+    "scene": _scene_obstacles,
+    "none": lambda source: VineObstacles(),
+}
+"""Collision scenes of the perceiving modes, by name (`--obstacles`)."""
+
+
+def _targets_mode(request: PlanRequest, report: ProgressCallback) -> PlanInputs:
     if request.targets is None:
         raise InvalidInputError("give --targets targets.json")
-    c = request.settings.collision
-    obstacles = VineObstacles()
-    files = [request.targets]
+    files = [request.targets] + ([request.vine] if request.vine is not None else [])
+    obstacles = _vine_file(request)
+    source = "vine file" if request.vine is not None else "none"
+    return PlanInputs(
+        load_targets(request.targets), obstacles, files, request.robot or "ur5", None, None, source
+    )
+
+
+def _scene_mode(request: PlanRequest, report: ProgressCallback) -> PlanInputs:
+    if request.scene is None:
+        raise InvalidInputError("give --scene DIR (a folder written by `prunebot sim generate`)")
+    scene = SimScene.load(request.scene)
+    robot = _scene_robot(request.robot, scene)
+    observation = Observation.load(
+        rgb=scene.rgb,
+        depth=scene.depth,
+        camera=scene.camera,
+        segmentation=scene.segmentation,
+        perception=request.perception,
+    )
+    files = [scene.rgb, scene.depth, scene.camera, scene.segmentation, scene.folder / "scene.json"]
+    return _perceived_inputs(
+        request, report, observation, scene, files, robot, scene.q_capture, "scene"
+    )
+
+
+def _images_mode(request: PlanRequest, report: ProgressCallback) -> PlanInputs:
+    given = {
+        "--rgb": request.rgb,
+        "--depth": request.depth,
+        "--camera": request.camera,
+        "--segmentation": request.segmentation,
+    }
+    missing = [name for name, value in given.items() if value is None]
+    if missing:
+        raise InvalidInputError(f"planning from images needs {', '.join(missing)} as well")
+    files = [p for p in given.values() if p is not None]
+    observation = Observation.load(
+        rgb=files[0],
+        depth=files[1],
+        camera=files[2],
+        segmentation=files[3],
+        perception=request.perception,
+    )
+    default = "none"
+    return _perceived_inputs(
+        request, report, observation, None, files, request.robot or "ur5", None, default
+    )
+
+
+def _perceived_inputs(
+    request: PlanRequest,
+    report: ProgressCallback,
+    observation: Observation,
+    scene: SimScene | None,
+    files: list[Path],
+    robot: str,
+    q_start: np.ndarray | None,
+    default_obstacles: str,
+) -> PlanInputs:
+    observed = observe_cuts(
+        observation,
+        perception=request.perception,
+        localisation=request.settings.localisation,
+        progress=report,
+    )
     if request.vine is not None:
-        obstacles = VineObstacles.from_file(
-            request.vine, piece_length=c.capsule_piece_length, chunk_size=c.mesh_chunk_size
-        )
         files.append(request.vine)
-    return PlanInputs(load_targets(request.targets), obstacles, files)
+        obstacles, source = _vine_file(request), "vine file"
+    else:
+        source = request.obstacles or default_obstacles
+        if source not in OBSTACLE_SOURCES:
+            raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
+        started = time.perf_counter()
+        obstacles = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
+        observed.stage_times["obstacles"] = time.perf_counter() - started
+        report("obstacles", 1, 1)
+    targets = list(observed.localisation.targets)
+    return PlanInputs(targets, obstacles, files, robot, q_start, observed, source)
 
 
-INPUT_MODES: dict[str, Callable[[PlanRequest], PlanInputs]] = {"targets": _targets_mode}
+def _scene_robot(requested: str | None, scene: SimScene) -> str:
+    if requested is None:
+        return scene.robot_name
+    if Robot.load(requested).name != Robot.load(scene.robot_name).name:
+        raise InvalidInputError(
+            f"--robot {requested} differs from the scene's robot {scene.robot_name!r} (the "
+            "camera pose and start configuration belong to that robot); leave --robot out"
+        )
+    return requested
+
+
+INPUT_MODES: dict[str, Callable[[PlanRequest, ProgressCallback], PlanInputs]] = {
+    "targets": _targets_mode,
+    "scene": _scene_mode,
+    "images": _images_mode,
+}
 """Input modes by name: each turns the command's options into planner inputs."""
+
+
+def input_mode(request: PlanRequest) -> str:
+    """The input mode the options ask for; InvalidInputError when none or several."""
+    asked = []
+    if request.targets is not None:
+        asked.append("targets")
+    if request.scene is not None:
+        asked.append("scene")
+    if any(
+        p is not None for p in (request.rgb, request.depth, request.camera, request.segmentation)
+    ):
+        asked.append("images")
+    if len(asked) != 1:
+        raise InvalidInputError(
+            "give exactly one input: --targets FILE, --scene DIR, or --rgb/--depth/--camera/"
+            f"--segmentation (got {', '.join(asked) or 'none'})"
+        )
+    return asked[0]
 
 
 def register(app: typer.Typer) -> None:
@@ -77,22 +249,55 @@ def plan_command(
     targets: Annotated[
         Path | None, typer.Option("--targets", help="Cut targets (targets.json).")
     ] = None,
-    robot: Annotated[str, typer.Option("--robot", "-r", help="ur5, panda or a YAML.")] = "ur5",
+    scene: Annotated[
+        Path | None, typer.Option("--scene", help="Simulated scene folder (prunebot sim generate).")
+    ] = None,
+    rgb: Annotated[Path | None, typer.Option("--rgb", help="Colour image.")] = None,
+    depth: Annotated[
+        Path | None, typer.Option("--depth", help="Depth image (.npy metres, 16-bit .png mm).")
+    ] = None,
+    camera: Annotated[Path | None, typer.Option("--camera", help="camera.yaml.")] = None,
+    segmentation: Annotated[
+        Path | None, typer.Option("--segmentation", help="Instances (COCO JSON).")
+    ] = None,
+    robot: Annotated[
+        str | None,
+        typer.Option("--robot", "-r", help="ur5, panda or a YAML (default ur5; scene's robot)."),
+    ] = None,
     vine: Annotated[
         Path | None,
         typer.Option("--vine", help="Vine mesh (OBJ/STL/PLY) or obstacle description (JSON/YAML)."),
     ] = None,
+    obstacles: Annotated[
+        str | None,
+        typer.Option("--obstacles", help=f"Collision scene: {', '.join(OBSTACLE_SOURCES)}."),
+    ] = None,
     config: Annotated[Path | None, typer.Option("--config", help="Planning settings YAML.")] = None,
+    perception_config: Annotated[
+        Path | None, typer.Option("--perception-config", help="Perception settings YAML.")
+    ] = None,
     order: Annotated[
         str | None,
         typer.Option("--order", help=f"Ordering policy: {', '.join(ORDER_POLICIES)}."),
     ] = None,
 ) -> None:
-    """Plan every cut: candidates, order, transits, timing, safety gate; write the exports."""
+    """Plan every cut: (perception, localisation,) candidates, order, transits, timing, gate."""
     started = time.perf_counter()
     settings = PlanningSettings.from_yaml(config or config_dir() / "planning.yaml")
-    inputs = INPUT_MODES["targets"](PlanRequest(targets, vine, settings))
-    model = Robot.load(robot)
+    request = PlanRequest(
+        targets,
+        vine,
+        settings,
+        scene=scene,
+        rgb=rgb,
+        depth=depth,
+        camera=camera,
+        segmentation=segmentation,
+        obstacles=obstacles,
+        perception=load_perception_settings(perception_config),
+        robot=robot,
+    )
+    mode = input_mode(request)
     console = Console(stderr=True)
     with _StageProgress(console) as (bar, tasks):
 
@@ -101,11 +306,47 @@ def plan_command(
                 tasks[stage] = bar.add_task(stage, total=total)
             bar.update(tasks[stage], completed=done, total=total)
 
+        inputs = INPUT_MODES[mode](request, report)
+        model = Robot.load(inputs.robot)
         plan = plan_cuts(
-            inputs.targets, model, inputs.obstacles, settings, order_policy=order, progress=report
+            inputs.targets,
+            model,
+            inputs.obstacles,
+            settings,
+            q_start=inputs.q_start,
+            order_policy=order,
+            progress=report,
         )
+    plan = _with_observation_times(plan, inputs.observed)
     written = write_exports(plan, out, default_formats(model.name), inputs=inputs.files)
-    _summary(Console(), plan, written, time.perf_counter() - started)
+    if inputs.observed is not None:
+        written.update(_write_observed(inputs.observed.localisation, out, inputs.files))
+    _summary(Console(), plan, inputs, written, time.perf_counter() - started)
+
+
+def _with_observation_times(plan: CutPlan, observed: ObservedCuts | None) -> CutPlan:
+    """The plan with perception, localisation and obstacle times first in its stage times."""
+    if observed is None:
+        return plan
+    stats = plan.statistics
+    stage_times = {**observed.stage_times, **stats.stage_times}
+    statistics = dataclasses.replace(
+        stats,
+        stage_times=stage_times,
+        planning_time=stats.planning_time + sum(observed.stage_times.values()),
+    )
+    return dataclasses.replace(plan, statistics=statistics)
+
+
+def _write_observed(localised: Localisation, out: Path, inputs: list[Path]) -> dict[str, Path]:
+    protected = {p.resolve() for p in inputs}
+    paths = {"targets": out / "targets.json", "localisation": out / "localisation.json"}
+    for path in paths.values():
+        if path.resolve() in protected:
+            raise InvalidInputError(f"{path} is an input file: choose another output folder")
+    save_targets(localised.targets, paths["targets"])
+    paths["localisation"].write_text(json.dumps(localised.to_dict(), indent=1), encoding="utf-8")
+    return paths
 
 
 class _StageProgress:
@@ -130,8 +371,22 @@ class _StageProgress:
         self.bar.stop()
 
 
-def _summary(console: Console, plan: CutPlan, written: dict[str, Path], wall: float) -> None:
+def _summary(
+    console: Console, plan: CutPlan, inputs: PlanInputs, written: dict[str, Path], wall: float
+) -> None:
     stats = plan.statistics
+    if inputs.observed is not None:
+        localised = inputs.observed.localisation
+        selected = len(inputs.observed.perception.selection.selected)
+        console.print(
+            f"perception: {selected} cuts selected; localised {len(localised.targets)}, "
+            f"{len(localised.failures)} without depth; obstacles: {inputs.obstacle_source} "
+            f"({len(inputs.obstacles)} pieces)"
+        )
+        if localised.reason is not None:
+            console.print(f"note: {localised.reason}")
+        for failure in localised.failures:
+            console.print(f"not localised: pruning point {failure.point_id}: {failure.reason}")
     console.print(
         f"[bold]{len(plan.cuts)} cuts planned[/bold], {len(plan.skipped)} skipped; "
         f"planning {stats.planning_time:.2f} s (command {wall:.2f} s); "

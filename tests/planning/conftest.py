@@ -35,11 +35,18 @@ def small_plan(ur5: Robot, small_vine: SyntheticVine, small_obstacles: VineObsta
 
 
 SIM_SCENE_SETTINGS = {
-    "camera": {"width": 640, "height": 360},
-    "scene": {"other_rows": 0},
+    "camera": {
+        "width": 640,
+        "height": 360,
+        "mount": "fixed",
+        "fixed_eye_m": [0.0, 0.0, 0.55],
+        "fixed_target_m": [0.75, 0.0, 0.62],
+    },
+    "scene": {"other_rows": 0, "T_base_row": {"xyz": [0.75, 0.0, -0.45], "rpy": [0.0, 0.0, 0.0]}},
     "render": {"texture_size_px": 64},
 }
-"""A small simulated capture (noise and degradation off, as shipped), fast to render."""
+"""A small simulated capture (noise and degradation off, as shipped), fast to render: the row
+0.75 m ahead of the UR5 (within reach), seen by a fixed camera behind the base."""
 
 
 @pytest.fixture(scope="session")

@@ -117,6 +117,7 @@ class TrainResult:
         checkpoint: the last checkpoint written.
         seconds: wall time of the loop [s].
         stopped_early: True when `time_limit_s` ended the run before `iters`.
+        model: the trained model (unwrapped from DDP), on its device.
 
     """
 
@@ -128,6 +129,7 @@ class TrainResult:
     checkpoint: Path
     seconds: float
     stopped_early: bool
+    model: nn.Module = field(repr=False, compare=False)
 
 
 class ResumableBatchSampler(Sampler[list[int]]):
@@ -377,6 +379,7 @@ class _Loop:
             checkpoint=self.checkpoint,
             seconds=time.monotonic() - began,
             stopped_early=stopped,
+            model=ddp.unwrap(model),
         )
 
     def _step(

@@ -16,6 +16,7 @@ from prunebot.perception import cli as perception_cli
 from prunebot.planning import cli as planning_cli
 from prunebot.segmenter import cli as segmenter_cli
 from prunebot.sim import cli as sim_cli
+from prunebot.validation import cli as validation_cli
 
 app = typer.Typer(
     name="prunebot",
@@ -41,6 +42,7 @@ datasets_cli.register(app)
 planning_cli.register(app)
 sim_cli.register(app)
 segmenter_cli.register(app)
+validation_cli.register(app)
 
 
 def run(argv: list[str] | None = None) -> int:

@@ -150,3 +150,23 @@ class OutputExistsError(OutputPathError):
 
 class DepthImageError(InvalidInputError):
     """A depth image that cannot be read or does not fit the camera (size, type, unit)."""
+
+
+class ValidationInputError(ConfigError):
+    """A plan or scene folder that cannot be validated as given; the message names the file."""
+
+
+class PlanFolderError(ValidationInputError):
+    """A plan folder with a missing or malformed plan.json / trajectory file."""
+
+
+class SceneFolderError(ValidationInputError):
+    """A scene folder with a missing or malformed scene.json / ground_truth.json."""
+
+
+class RobotMismatchError(ValidationInputError):
+    """A plan made for another robot than the one it is validated with (name or joints differ)."""
+
+
+class MeasurementFileError(ValidationInputError):
+    """A measured blade-angle CSV (roll tuning) that is malformed; names the row and column."""

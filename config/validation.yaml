@@ -1,0 +1,27 @@
+# Settings of the PyBullet plan validator (prunebot.validation.settings.ValidationSettings).
+# SI units: metres, radians, seconds. Unknown keys are errors. docs/validation.md explains each.
+version: 1
+validation:
+  cut:
+    match_distance_m: 0.05          # a plan cut is matched to the true cut on its cane within this
+    position_tolerance_m: 0.01      # TCP origin to the true cut point at the cut event
+    roll_tolerance_rad: 0.0873      # 5 deg: blade-plane normal vs the cane, about the approach axis
+    squareness_tolerance_rad: 0.524 # 30 deg: blade-plane normal vs the full 3D cane tangent
+    jaw_opening_m: 0.030            # inner faces of the open jaws at the TCP (pruning_shear.urdf)
+    jaw_depth_m: [-0.015, 0.025]    # along TCP z: the part of the jaw opening a cane may sit in
+    cane_window_m: 0.03             # centreline arc length either side of the cut that is checked
+    jaw_rays: 21                    # rays across the opening (PyBullet rayTest), 2 mm apart in z
+  clearance:
+    min_clearance_m: 0.002          # closer than this to a part of the vine or trellis = contact
+    query_distance_m: 0.05          # clearances beyond this are reported as ">= query distance"
+    contact_zone_radius_m: 0.04     # target-cane contact allowed this close to the cut...
+    contact_kinds: [approach, cut, retreat]   # ...during these segments of that cut
+    include_ground: true
+  limits:
+    position_tolerance_rad: 1.0e-6
+    relative_tolerance: 1.0e-3      # on the trajectory's own qd and qdd samples
+    finite_difference_tolerance: 0.05   # on qd, qdd recomputed from q by finite differences
+  dynamic:
+    substeps: 4                     # physics steps per controller period
+    max_tracking_error_rad: 0.02    # largest joint tracking error for the execution to pass
+  tool_roll_offset_rad: 0.0         # the real shear turned about TCP z against its model

@@ -1,0 +1,155 @@
+"""Per-cut checks at the shear-close event: the cane in the jaws, square to the blades, in place.
+
+All angles are measured in the TCP frame (z = approach, y = blade-plane normal, x = blade
+closing) of the shear as PyBullet poses it:
+- roll error: the angle about z from TCP y to the cane tangent projected on the x-y plane,
+  wrapped to [-pi/2, pi/2) for a roll-symmetric shear (y and -y cut alike), else [-pi, pi);
+- squareness error: the full 3D angle between the blade-plane normal and the cane line;
+- jaws: where the cane centreline crosses the blade plane (y = 0) near the cut, which must lie in
+  the opening (|x| + radius <= opening / 2, z within the jaw depth), plus ray tests across the
+  opening against the cane's mesh.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as p
+
+from prunebot.validation.frames import transform_points, wrap_angle
+from prunebot.validation.plan_input import PlanCut
+from prunebot.validation.scene_input import CaneCentreline, ReferenceCut
+from prunebot.validation.settings import CutCheckSettings
+
+
+@dataclass(frozen=True)
+class CutMatch:
+    """The reference cut a plan cut is compared with.
+
+    Attributes:
+        reference: the matched cut, None when none lies within the match distance.
+        by: `cane` (same cane, nearest), `distance` (nearest of any cane: the planner's cane id
+            is wrong) or `none`.
+        distance_m: from the planned target point to the reference point [m].
+
+    """
+
+    reference: ReferenceCut | None
+    by: str
+    distance_m: float
+
+
+def match_cut(
+    cut: PlanCut, references: Sequence[ReferenceCut], *, max_distance_m: float
+) -> CutMatch:
+    """The nearest reference cut on the same cane within `max_distance_m`, else of any cane."""
+    p_target = cut.p_base_target
+
+    def nearest(pool: list[ReferenceCut]) -> tuple[ReferenceCut | None, float]:
+        if not pool:
+            return None, math.inf
+        distances = [float(np.linalg.norm(r.p_base - p_target)) for r in pool]
+        best = int(np.argmin(distances))
+        return pool[best], distances[best]
+
+    same, d_same = nearest([r for r in references if r.cane_id == cut.cane_id])
+    if same is not None and d_same <= max_distance_m:
+        return CutMatch(same, "cane", d_same)
+    other, d_other = nearest(list(references))
+    if other is not None and d_other <= max_distance_m:
+        return CutMatch(other, "distance", d_other)
+    return CutMatch(None, "none", min(d_same, d_other))
+
+
+def roll_error_rad(T_base_tcp: np.ndarray, tangent_base: np.ndarray, *, symmetric: bool) -> float:
+    """Signed angle [rad] about TCP z from TCP y to the cane tangent (see the module docstring)."""
+    t_tcp = T_base_tcp[:3, :3].T @ tangent_base
+    angle = math.atan2(-float(t_tcp[0]), float(t_tcp[1]))
+    return wrap_angle(angle, period_rad=math.pi if symmetric else 2.0 * math.pi)
+
+
+def squareness_error_rad(T_base_tcp: np.ndarray, tangent_base: np.ndarray) -> float:
+    """Angle [rad] between the blade-plane normal (TCP y) and the cane line, in [0, pi/2]."""
+    y = T_base_tcp[:3, 1]
+    cosine = abs(float(y @ tangent_base)) / float(np.linalg.norm(tangent_base))
+    return math.acos(min(1.0, cosine))
+
+
+@dataclass(frozen=True)
+class JawCheck:
+    """Where the cane sits in the jaws.
+
+    Attributes:
+        crossing_tcp: the centreline's crossing of the blade plane in the TCP frame [m],
+            shape (3,), or None when it does not cross near the cut.
+        between_jaws: the crossing lies in the jaw opening, cane radius included.
+        ray_hits: rays across the opening that hit the cane's mesh (of `rays`).
+        rays: rays cast.
+
+    """
+
+    crossing_tcp: np.ndarray | None
+    between_jaws: bool
+    ray_hits: int
+    rays: int
+
+
+def blade_plane_crossing(points_tcp: np.ndarray) -> np.ndarray | None:
+    """The crossing of a polyline (TCP frame, shape (k, 3)) with y = 0 nearest the origin."""
+    best: np.ndarray | None = None
+    for a, b in itertools.pairwise(points_tcp):
+        if a[1] == b[1]:
+            if a[1] != 0.0:
+                continue
+            point = (a + b) / 2.0
+        elif a[1] * b[1] <= 0.0:
+            point = a + (b - a) * (a[1] / (a[1] - b[1]))
+        else:
+            continue
+        if best is None or np.linalg.norm(point) < np.linalg.norm(best):
+            best = point
+    return best
+
+
+def check_jaws(
+    T_base_tcp: np.ndarray,
+    centreline: CaneCentreline,
+    reference: ReferenceCut,
+    settings: CutCheckSettings,
+) -> tuple[np.ndarray | None, bool]:
+    """The blade-plane crossing near the cut and whether it lies in the jaw opening."""
+    window = centreline.window(reference.p_base, half_length_m=settings.cane_window_m)
+    if len(window) < 2:
+        return None, False
+    crossing = blade_plane_crossing(transform_points(np.linalg.inv(T_base_tcp), window))
+    if crossing is None:
+        return None, False
+    low, high = settings.jaw_depth_m
+    inside = (
+        abs(float(crossing[0])) + reference.radius_m <= settings.jaw_opening_m / 2.0
+        and low <= float(crossing[2]) <= high
+    )
+    return crossing, inside
+
+
+def jaw_ray_hits(
+    T_base_tcp: np.ndarray,
+    target_bodies: set[int],
+    settings: CutCheckSettings,
+    *,
+    client: int,
+) -> int:
+    """Rays along TCP x across the opening (blade plane) that hit one of `target_bodies`.
+
+    Cast with the shear moved out of the way by the caller, so the jaws do not stop the rays.
+    """
+    half = settings.jaw_opening_m / 2.0
+    depths = np.linspace(*settings.jaw_depth_m, settings.jaw_rays)
+    starts = transform_points(T_base_tcp, np.array([[-half, 0.0, z] for z in depths]))
+    ends = transform_points(T_base_tcp, np.array([[half, 0.0, z] for z in depths]))
+    results = p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=client)
+    return sum(1 for hit in results if hit[0] in target_bodies)

@@ -1,0 +1,261 @@
+"""`ValidationReport`: the validator's verdict, as JSON (report.json) and as a terminal table.
+
+Pydantic models, so the JSON round-trips exactly (`ValidationReport.from_json(r.to_json())`).
+Lengths in metres, angles in radians, times in seconds; the table shows mm and degrees.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from pydantic import BaseModel, ConfigDict, ValidationError
+from rich.console import Console
+from rich.table import Table
+
+from prunebot.errors import ValidationInputError
+
+REPORT_VERSION = 1
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class CutResult(_Model):
+    """The checks of one cut at its shear-close event.
+
+    Attributes:
+        cut_id, cane_id: the plan's cut and the cane it was told to cut.
+        t_shear_close: when the shear closes [s].
+        matched_by: `cane`, `distance` or `none` (see `cut_checks.match_cut`).
+        reference_cane_id: the matched reference cut's cane.
+        match_distance_m: planned target to reference cut [m].
+        position_error_m: TCP origin to the reference cut point [m].
+        centreline_offset_m: TCP origin to the cane centreline [m].
+        roll_error_rad: signed roll error about TCP z, modulo the roll symmetry.
+        squareness_error_rad: blade-plane normal vs the 3D cane line.
+        jaw_crossing_tcp_m: the cane centreline's crossing of the blade plane (TCP frame) [m].
+        between_jaws: that crossing lies in the jaw opening.
+        jaw_ray_hits, jaw_rays: rays across the opening that hit the cane, of those cast.
+        forbidden_contacts: contacts during this cut's segments that are not allowed.
+        passed: every check of the cut passed.
+        reasons: why not.
+
+    """
+
+    cut_id: str
+    cane_id: str
+    t_shear_close: float
+    matched_by: str
+    reference_cane_id: str | None
+    match_distance_m: float | None
+    position_error_m: float | None
+    centreline_offset_m: float | None
+    roll_error_rad: float | None
+    squareness_error_rad: float | None
+    jaw_crossing_tcp_m: tuple[float, float, float] | None
+    between_jaws: bool
+    jaw_ray_hits: int
+    jaw_rays: int
+    forbidden_contacts: list[str]
+    passed: bool
+    reasons: list[str]
+
+
+class ContactRecord(_Model):
+    """A contact interval between a robot link and a vine or trellis body."""
+
+    robot_link: str
+    body: str
+    t_start: float
+    t_end: float
+    min_distance_m: float
+    allowed: bool
+    cut_id: str | None
+
+
+class ClearanceSummary(_Model):
+    """Clearance over the whole motion (outside the target-cane exception)."""
+
+    min_clearance_m: float
+    min_clearance_t: float | None
+    min_clearance_body: str | None
+    min_clearance_link: str | None
+    query_distance_m: float
+    contacts: list[ContactRecord]
+    passed: bool
+
+
+class JointLimitRecord(_Model):
+    """One joint's limit use (ratios: largest magnitude over the limit)."""
+
+    joint: str
+    q_min: float
+    q_max: float
+    lower: float
+    upper: float
+    velocity_ratio: float
+    acceleration_ratio: float
+    velocity_ratio_fd: float
+    acceleration_ratio_fd: float
+
+
+class LimitSummary(_Model):
+    """Joint-limit checks."""
+
+    joints: list[JointLimitRecord]
+    violations: list[str]
+    passed: bool
+
+
+class DynamicSummary(_Model):
+    """Dynamic execution (PyBullet position control) and the checks of the executed motion.
+
+    Attributes:
+        controller: the controller's name.
+        max_tracking_error_rad: per joint, the largest |q_commanded - q_measured|.
+        rms_tracking_error_rad: per joint, the RMS of the same.
+        max_tcp_error_m: largest TCP distance between commanded and executed motion [m].
+        cuts: the cut checks on the executed motion.
+        min_clearance_m: the clearance of the executed motion [m].
+        forbidden_contacts: forbidden contact intervals of the executed motion.
+        passed, reasons: the verdict on the execution.
+
+    """
+
+    controller: str
+    max_tracking_error_rad: list[float]
+    rms_tracking_error_rad: list[float]
+    max_tcp_error_m: float
+    cuts: list[CutResult]
+    min_clearance_m: float
+    forbidden_contacts: int
+    passed: bool
+    reasons: list[str]
+
+
+class ValidationReport(_Model):
+    """The validation of one plan against one scene."""
+
+    version: int = REPORT_VERSION
+    plan_dir: str
+    scene: str
+    scene_source: str
+    robot: str
+    tool_roll_offset_rad: float
+    rate_hz: float
+    duration_s: float
+    samples: int
+    cuts: list[CutResult]
+    skipped_by_planner: dict[str, str]
+    clearance: ClearanceSummary
+    limits: LimitSummary
+    dynamic: DynamicSummary | None = None
+    passed: bool
+    reasons: list[str]
+    timings_s: dict[str, float]
+    media: dict[str, str] = {}
+
+    @property
+    def cuts_passed(self) -> int:
+        """How many cuts passed."""
+        return sum(c.passed for c in self.cuts)
+
+    def to_json(self) -> str:
+        """The report as indented JSON."""
+        return self.model_dump_json(indent=2)
+
+    @classmethod
+    def from_json(cls, text: str, *, source: str = "report") -> ValidationReport:
+        """Parse a report written by `to_json`; ValidationInputError when it is not one."""
+        try:
+            return cls.model_validate_json(text)
+        except ValidationError as exc:
+            raise ValidationInputError(f"{source}: not a validation report: {exc}") from exc
+
+    def save(self, path: Path) -> None:
+        """Write report.json."""
+        path.write_text(self.to_json() + "\n", encoding="utf-8")
+
+    @classmethod
+    def load(cls, path: Path) -> ValidationReport:
+        """Read a report.json."""
+        return cls.from_json(path.read_text(encoding="utf-8"), source=str(path))
+
+
+def _mm(value: float | None) -> str:
+    return "-" if value is None else f"{1000.0 * value:.1f}"
+
+
+def _deg(value: float | None) -> str:
+    return "-" if value is None else f"{math.degrees(value):+.1f}"
+
+
+def verdict(passed: bool) -> str:
+    """A coloured PASS / FAIL for rich."""
+    return "[green]PASS[/green]" if passed else "[red]FAIL[/red]"
+
+
+def print_report(report: ValidationReport, console: Console) -> None:
+    """The report as rich tables: one row per cut, then the plan-level checks."""
+    table = Table(title=f"validation of {report.plan_dir} against {report.scene}")
+    for column in (
+        "cut",
+        "cane",
+        "t [s]",
+        "pos err [mm]",
+        "roll err [deg]",
+        "square [deg]",
+        "in jaws",
+        "rays",
+        "result",
+        "reasons",
+    ):
+        table.add_column(column)
+    for cut in report.cuts:
+        table.add_row(
+            cut.cut_id,
+            cut.cane_id,
+            f"{cut.t_shear_close:.2f}",
+            _mm(cut.position_error_m),
+            _deg(cut.roll_error_rad),
+            _deg(cut.squareness_error_rad).lstrip("+"),
+            "yes" if cut.between_jaws else "no",
+            f"{cut.jaw_ray_hits}/{cut.jaw_rays}",
+            verdict(cut.passed),
+            "; ".join(cut.reasons),
+        )
+    console.print(table)
+    c = report.clearance
+    where = (
+        f" ({c.min_clearance_link} to {c.min_clearance_body} at {c.min_clearance_t:.2f} s)"
+        if (c.min_clearance_t is not None)
+        else " (nothing within the query distance)"
+    )
+    console.print(
+        f"clearance: {_mm(c.min_clearance_m)} mm{where}; "
+        f"{sum(not x.allowed for x in c.contacts)} forbidden, "
+        f"{sum(x.allowed for x in c.contacts)} allowed contact intervals "
+        f"{verdict(c.passed)}"
+    )
+    joints = report.limits.joints
+    if joints:
+        velocity = max(j.velocity_ratio for j in joints)
+        acceleration = max(j.acceleration_ratio for j in joints)
+        console.print(
+            f"limits: max velocity use {100 * velocity:.0f}%, max acceleration use "
+            f"{100 * acceleration:.0f}% {verdict(report.limits.passed)}"
+        )
+    if report.dynamic is not None:
+        d = report.dynamic
+        console.print(
+            f"dynamic ({d.controller}): max tracking error "
+            f"{math.degrees(max(d.max_tracking_error_rad, default=0.0)):.2f} deg, "
+            f"TCP {_mm(d.max_tcp_error_m)} mm, {sum(x.passed for x in d.cuts)}/{len(d.cuts)} cuts, "
+            f"clearance {_mm(d.min_clearance_m)} mm {verdict(d.passed)}"
+        )
+    console.print(
+        f"[bold]plan {verdict(report.passed)}[/bold]: {report.cuts_passed}/{len(report.cuts)} cuts"
+        + ("" if report.passed else " - " + "; ".join(report.reasons))
+    )

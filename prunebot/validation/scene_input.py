@@ -1,0 +1,159 @@
+"""The scene a plan is validated against: vine geometry, trellis and the reference cuts.
+
+`ValidationScene` is what the validator needs, whatever the source:
+- `source = "ground_truth"`: a simulated scene folder (`prunebot sim generate`): the vine model
+  from scene.json and the true cuts from ground_truth.json;
+- `source = "perceived"`: a reconstructed vine (tubes fitted to an RGB-D capture) and the cuts
+  perception selected, built with `ValidationScene(...)` directly. Errors are then measured
+  against the perceived cuts, not the truth.
+
+Cane ids are strings (the plan's `cane_id`); the vine model's integer instance ids are written
+in decimal.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from prunebot.errors import ConfigError, SceneFolderError
+from prunebot.sim.vine_model import VineModel
+from prunebot.sim.vine_settings import SimSettings
+
+logger = logging.getLogger(__name__)
+
+SceneSource = Literal["ground_truth", "perceived"]
+
+
+@dataclass(frozen=True)
+class ReferenceCut:
+    """A cut to compare the plan with.
+
+    Attributes:
+        cane_id: the cane it cuts.
+        p_base: the cut on the cane centreline [m], shape (3,).
+        tangent_base: unit cane direction there (towards the tip), shape (3,).
+        radius_m: cane radius at the cut [m].
+
+    """
+
+    cane_id: str
+    p_base: np.ndarray
+    tangent_base: np.ndarray
+    radius_m: float
+
+
+@dataclass(frozen=True)
+class CaneCentreline:
+    """A cane's centreline in the base frame: points (k, 3) [m] and radii (k,) [m]."""
+
+    points_base: np.ndarray
+    radii_m: np.ndarray
+
+    def window(self, p_base: np.ndarray, *, half_length_m: float) -> np.ndarray:
+        """The centreline within `half_length_m` of arc length of its point nearest `p_base`."""
+        steps = np.linalg.norm(np.diff(self.points_base, axis=0), axis=1)
+        s = np.concatenate(([0.0], np.cumsum(steps)))
+        nearest = int(np.argmin(np.linalg.norm(self.points_base - p_base, axis=1)))
+        keep = np.abs(s - s[nearest]) <= half_length_m
+        points: np.ndarray = self.points_base[keep]
+        return points
+
+
+@dataclass(frozen=True, eq=False)
+class ValidationScene:
+    """A vine to validate against.
+
+    Attributes:
+        name: a label (the folder name).
+        vine: the vine geometry (row frame).
+        settings: sim settings (meshes, scene placement, rendering) to build the PyBullet world.
+        T_base_row: the row frame in the robot base frame, shape (4, 4).
+        reference_cuts: the cuts errors are measured against.
+        robot_name: the robot the scene was made for (None: any).
+        source: where the reference comes from (see the module docstring).
+
+    """
+
+    name: str
+    vine: VineModel
+    settings: SimSettings
+    T_base_row: np.ndarray
+    reference_cuts: tuple[ReferenceCut, ...]
+    robot_name: str | None = None
+    source: SceneSource = "ground_truth"
+
+    def centreline(self, cane_id: str) -> CaneCentreline | None:
+        """The cane's centreline in the base frame, or None for an unknown cane."""
+        for cane in self.vine.canes:
+            if str(cane.id) == cane_id:
+                R, p = self.T_base_row[:3, :3], self.T_base_row[:3, 3]
+                return CaneCentreline(cane.tube.points @ R.T + p, cane.tube.radii.copy())
+        return None
+
+    def world_settings(self) -> SimSettings:
+        """The sim settings for the validation world: no rows behind (they lie metres away)."""
+        scene = self.settings.scene.model_copy(update={"other_rows": 0})
+        return self.settings.model_copy(update={"scene": scene})
+
+
+def _read_json(path: Path) -> Any:
+    if not path.is_file():
+        present = sorted(p.name for p in path.parent.iterdir()) if path.parent.is_dir() else []
+        raise SceneFolderError(
+            f"scene file {path} does not exist (write a scene with `prunebot sim generate`); "
+            f"the folder holds: {', '.join(present) or '(nothing)'}"
+        )
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SceneFolderError(f"{path}: not valid JSON: {exc}") from exc
+
+
+def load_scene(folder: Path) -> ValidationScene:
+    """A simulated scene folder (scene.json + ground_truth.json) as a `ValidationScene`."""
+    if not folder.is_dir():
+        raise SceneFolderError(f"scene folder {folder} does not exist or is not a folder")
+    scene = _read_json(folder / "scene.json")
+    truth = _read_json(folder / "ground_truth.json")
+    try:
+        vine = VineModel.from_dict(scene["vine"], source=str(folder / "scene.json"))
+        settings = SimSettings.model_validate(scene["settings"])
+        T_base_row = np.asarray(scene["T_base_row"], dtype=float)
+        if T_base_row.shape != (4, 4):
+            raise ValueError(f"T_base_row must be 4x4, got {T_base_row.shape}")
+        robot_name = scene.get("robot", {}).get("name")
+        cuts = tuple(
+            ReferenceCut(
+                cane_id=str(c["cane_id"]),
+                p_base=np.asarray(c["p_base"], dtype=float),
+                tangent_base=_unit(np.asarray(c["tangent_base"], dtype=float)),
+                radius_m=float(c["radius_m"]),
+            )
+            for c in truth["cuts"]
+        )
+    except (KeyError, TypeError, ValueError, ConfigError) as exc:
+        raise SceneFolderError(f"{folder}: malformed scene ({type(exc).__name__}: {exc})") from exc
+    logger.debug("scene %s: %d canes, %d true cuts", folder, len(vine.canes), len(cuts))
+    return ValidationScene(
+        name=folder.name,
+        vine=vine,
+        settings=settings,
+        T_base_row=T_base_row,
+        reference_cuts=cuts,
+        robot_name=None if robot_name is None else str(robot_name),
+        source="ground_truth",
+    )
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    norm = float(np.linalg.norm(v))
+    if v.shape != (3,) or not np.isfinite(norm) or norm == 0.0:
+        raise ValueError(f"a cane tangent must be a non-zero 3-vector, got {v}")
+    unit: np.ndarray = v / norm
+    return unit

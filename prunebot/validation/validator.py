@@ -1,0 +1,486 @@
+"""`Validator`: replay a plan in PyBullet against a scene and judge it; the one assembler.
+
+Steps: load and cross-check the inputs (plan, scene, robot), build the `ReplayWorld`, replay every
+trajectory sample kinematically (clearance and contacts at each, the cut checks at each
+shear-close event), check the joint limits and, optionally, execute the trajectory dynamically
+through `PyBulletController` and replay what the arm did.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+
+import numpy as np
+
+from prunebot.errors import NotFoundError, RobotMismatchError
+from prunebot.planning.robot import Robot
+from prunebot.resources import resolve_robot_file
+from prunebot.validation.clearance import ActiveCut, ClearanceMonitor, ClearanceResult
+from prunebot.validation.controller import ExecutionRecord, execute
+from prunebot.validation.cut_checks import (
+    CutMatch,
+    check_jaws,
+    jaw_ray_hits,
+    match_cut,
+    roll_error_rad,
+    squareness_error_rad,
+)
+from prunebot.validation.limits import check_limits
+from prunebot.validation.plan_input import LoadedPlan, PlanCut, load_plan
+from prunebot.validation.pybullet_controller import PyBulletController
+from prunebot.validation.replay import ReplayWorld
+from prunebot.validation.report import (
+    ClearanceSummary,
+    ContactRecord,
+    CutResult,
+    DynamicSummary,
+    JointLimitRecord,
+    LimitSummary,
+    ValidationReport,
+)
+from prunebot.validation.scene_input import ValidationScene, load_scene
+from prunebot.validation.settings import ValidationSettings
+
+logger = logging.getLogger(__name__)
+
+Progress = Callable[[str, int, int], None]
+"""progress(stage, done, total)."""
+
+
+@dataclass(frozen=True)
+class ValidationInputs:
+    """A plan, the scene it is judged against and the robot, checked to belong together."""
+
+    plan: LoadedPlan
+    scene: ValidationScene
+    robot: Robot
+    robot_dir: Path
+
+
+def load_inputs(
+    plan_dir: Path, scene_dir: Path, *, robot: str | Path | None = None
+) -> ValidationInputs:
+    """Read a plan folder and a scene folder; RobotMismatchError when they are for other robots."""
+    plan = load_plan(plan_dir)
+    scene = load_scene(scene_dir)
+    return inputs_for(plan, scene, robot=robot)
+
+
+def inputs_for(
+    plan: LoadedPlan, scene: ValidationScene, *, robot: str | Path | None = None
+) -> ValidationInputs:
+    """Cross-check a loaded plan and scene and load the robot (the plan's unless `robot`)."""
+    if scene.robot_name is not None and scene.robot_name != plan.robot_name:
+        raise RobotMismatchError(
+            f"the plan in {plan.folder} is for robot {plan.robot_name!r}, the scene "
+            f"{scene.name} for {scene.robot_name!r}; plan for the scene's robot"
+        )
+    try:
+        robot_file = resolve_robot_file(robot if robot is not None else plan.robot_name)
+    except NotFoundError as exc:
+        raise RobotMismatchError(
+            f"the plan is for robot {plan.robot_name!r}, which is not shipped; pass its "
+            f"description file with --robot ({exc})"
+        ) from exc
+    model = Robot.from_yaml(robot_file)
+    if model.name != plan.robot_name:
+        raise RobotMismatchError(
+            f"the plan in {plan.folder} is for robot {plan.robot_name!r}, not {model.name!r} "
+            f"({robot_file})"
+        )
+    if tuple(model.joint_names) != plan.joint_names:
+        raise RobotMismatchError(
+            f"the plan's joints {list(plan.joint_names)} differ from {model.name}'s "
+            f"{model.joint_names}"
+        )
+    return ValidationInputs(plan, scene, model, robot_file.resolve().parent)
+
+
+@dataclass
+class ReplayResult:
+    """One replay of joint samples: the cut checks, clearance and TCP positions (N, 3) [m]."""
+
+    cuts: list[CutResult]
+    clearance: ClearanceResult
+    tcp_positions_base: np.ndarray
+
+
+class Validator:
+    """Validates plans against one scene and robot, reusing one PyBullet world.
+
+    Args:
+        inputs: the plan, scene and robot.
+        settings: tolerances and options.
+
+    """
+
+    def __init__(self, inputs: ValidationInputs, settings: ValidationSettings) -> None:
+        self.inputs = inputs
+        self.settings = settings
+        started = time.perf_counter()
+        self.world = ReplayWorld(
+            inputs.scene,
+            inputs.robot,
+            robot_dir=inputs.robot_dir,
+            tool_roll_offset_rad=settings.tool_roll_offset_rad,
+        )
+        self.build_time = time.perf_counter() - started
+        plan = inputs.plan
+        self.matches = {
+            cut.id: match_cut(
+                cut, inputs.scene.reference_cuts, max_distance_m=settings.cut.match_distance_m
+            )
+            for cut in plan.cuts
+        }
+
+    def close(self) -> None:
+        """Free the PyBullet world."""
+        self.world.close()
+
+    def __enter__(self) -> Validator:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+    # --- the verdict ----------------------------------------------------------------------------
+
+    def validate(
+        self,
+        *,
+        tool_roll_offset_rad: float | None = None,
+        dynamic: bool = False,
+        progress: Progress | None = None,
+        stride: int = 1,
+    ) -> ValidationReport:
+        """Replay the plan (and optionally execute it) and return the report.
+
+        `tool_roll_offset_rad` overrides the settings' offset; `stride` > 1 checks clearance on
+        every stride-th sample only (see `replay`).
+        """
+        plan = self.inputs.plan
+        offset = (
+            self.settings.tool_roll_offset_rad
+            if tool_roll_offset_rad is None
+            else tool_roll_offset_rad
+        )
+        self.world.set_tool_roll_offset(offset_rad=offset)
+        timings = {"world": self.build_time}
+        started = time.perf_counter()
+        replayed = self.replay(plan.q, progress=progress, stage="replay", stride=stride)
+        timings["replay"] = time.perf_counter() - started
+        started = time.perf_counter()
+        limits = self._limits()
+        timings["limits"] = time.perf_counter() - started
+        summary = _clearance_summary(replayed.clearance, self.settings)
+        dynamic_summary = None
+        if dynamic:
+            started = time.perf_counter()
+            dynamic_summary = self._dynamic(replayed, progress=progress)
+            timings["dynamic"] = time.perf_counter() - started
+        reasons = _plan_reasons(replayed.cuts, summary, limits, dynamic_summary)
+        return ValidationReport(
+            plan_dir=str(plan.folder),
+            scene=self.inputs.scene.name,
+            scene_source=self.inputs.scene.source,
+            robot=self.inputs.robot.name,
+            tool_roll_offset_rad=offset,
+            rate_hz=plan.rate_hz,
+            duration_s=plan.duration,
+            samples=len(plan.t),
+            cuts=replayed.cuts,
+            skipped_by_planner=dict(plan.skipped),
+            clearance=summary,
+            limits=limits,
+            dynamic=dynamic_summary,
+            passed=not reasons,
+            reasons=reasons,
+            timings_s=timings,
+        )
+
+    # --- replay ---------------------------------------------------------------------------------
+
+    def replay(
+        self,
+        q: np.ndarray,
+        *,
+        progress: Progress | None = None,
+        stage: str = "replay",
+        stride: int = 1,
+    ) -> ReplayResult:
+        """Pose the robot at rows of q (N, nq) and check clearance and the cuts.
+
+        Every `stride`-th sample is checked, plus each shear-close sample and the last one (a
+        stride above 1 is for quick sweeps; the verdict of `validate` uses every sample).
+        """
+        plan = self.inputs.plan
+        spans = plan.span_of_sample()
+        cut_samples = {plan.sample_at(cut.t_shear_close): cut for cut in plan.cuts}
+        checked = set(range(0, len(q), max(1, stride))) | set(cut_samples) | {len(q) - 1}
+        cuts_by_id = {cut.id: cut for cut in plan.cuts}
+        monitor = ClearanceMonitor(self.world, self.settings.clearance, n_samples=len(q))
+        tcp = np.zeros((len(q), 3))
+        cut_poses: dict[str, np.ndarray] = {}
+        kinds = set(self.settings.clearance.contact_kinds)
+        for i, q_i in enumerate(q):
+            if i not in checked:
+                continue
+            self.world.set_configuration(q_i)
+            T_base_tcp = self.world.tcp_pose()
+            tcp[i] = T_base_tcp[:3, 3]
+            span = spans[i]
+            active = None
+            if span is not None and span.kind in kinds and span.cut_id in cuts_by_id:
+                active = self._active(cuts_by_id[span.cut_id])
+            monitor.observe(i, float(plan.t[i]), active)
+            if i in cut_samples:
+                cut_poses[cut_samples[i].id] = T_base_tcp
+            if progress is not None and (i % 50 == 0 or i == len(q) - 1):
+                progress(stage, i + 1, len(q))
+        clearance = monitor.result()
+        results = [self._cut_result(cut, cut_poses[cut.id], clearance) for cut in plan.cuts]
+        return ReplayResult(results, clearance, tcp)
+
+    def _active(self, cut: PlanCut) -> ActiveCut:
+        match = self.matches[cut.id]
+        if match.reference is None:
+            return ActiveCut(cut.id, cut.cane_id, cut.p_base_target)
+        return ActiveCut(cut.id, match.reference.cane_id, match.reference.p_base)
+
+    def _cut_result(
+        self, cut: PlanCut, T_base_tcp: np.ndarray, clearance: ClearanceResult
+    ) -> CutResult:
+        settings = self.settings.cut
+        match = self.matches[cut.id]
+        forbidden = [
+            f"{c.robot_link} with {c.body} at {c.t_start:.2f}-{c.t_end:.2f} s "
+            f"({1000 * c.min_distance_m:.1f} mm)"
+            for c in clearance.forbidden_contacts
+            if c.cut_id == cut.id
+        ]
+        reference = match.reference
+        if reference is None:
+            return _unmatched(cut, match, forbidden)
+        symmetric = self.inputs.robot.roll_symmetric
+        roll = roll_error_rad(T_base_tcp, reference.tangent_base, symmetric=symmetric)
+        square = squareness_error_rad(T_base_tcp, reference.tangent_base)
+        position_error = float(np.linalg.norm(T_base_tcp[:3, 3] - reference.p_base))
+        centreline = self.inputs.scene.centreline(reference.cane_id)
+        crossing, inside = (None, False)
+        offset = None
+        hits = 0
+        if centreline is not None:
+            crossing, inside = check_jaws(T_base_tcp, centreline, reference, settings)
+            distances = np.linalg.norm(centreline.points_base - T_base_tcp[:3, 3], axis=1)
+            offset = float(distances.min())
+            hits = self._ray_hits(T_base_tcp, reference.cane_id)
+        reasons = list(forbidden)
+        if match.by == "distance":
+            reasons.insert(
+                0, f"planned on cane {cut.cane_id}, but the reference cut is on {reference.cane_id}"
+            )
+        if position_error > settings.position_tolerance_m:
+            reasons.append(f"TCP {1000 * position_error:.1f} mm from the cut point")
+        if abs(roll) > settings.roll_tolerance_rad:
+            reasons.append(f"roll error {math.degrees(roll):+.1f} deg")
+        if square > settings.squareness_tolerance_rad:
+            reasons.append(f"blades {math.degrees(square):.1f} deg off square to the cane")
+        if crossing is None:
+            reasons.append("the cane does not cross the blade plane near the cut")
+        elif not inside:
+            reasons.append(
+                f"the cane crosses the blade plane at x {1000 * crossing[0]:+.1f} mm, "
+                f"z {1000 * crossing[2]:+.1f} mm: outside the open jaws"
+            )
+        elif hits == 0:
+            reasons.append("no ray across the open jaws hits the cane")
+        return CutResult(
+            cut_id=cut.id,
+            cane_id=cut.cane_id,
+            t_shear_close=cut.t_shear_close,
+            matched_by=match.by,
+            reference_cane_id=reference.cane_id,
+            match_distance_m=match.distance_m,
+            position_error_m=position_error,
+            centreline_offset_m=offset,
+            roll_error_rad=roll,
+            squareness_error_rad=square,
+            jaw_crossing_tcp_m=None if crossing is None else _triple(crossing),
+            between_jaws=inside,
+            jaw_ray_hits=hits,
+            jaw_rays=settings.jaw_rays,
+            forbidden_contacts=forbidden,
+            passed=not reasons,
+            reasons=reasons,
+        )
+
+    def _ray_hits(self, T_base_tcp: np.ndarray, cane_id: str) -> int:
+        """Rays across the jaws against the cane and its nodes, with the shear out of the way."""
+        world = self.world
+        bodies = {b for b, info in world.bodies.items() if info.cane_id == cane_id}
+        import pybullet as p
+
+        p.resetBasePositionAndOrientation(
+            world.shear, [0.0, 0.0, 1.0e3], [0.0, 0.0, 0.0, 1.0], physicsClientId=world.client
+        )
+        try:
+            return jaw_ray_hits(T_base_tcp, bodies, self.settings.cut, client=world.client)
+        finally:
+            world.attach_shear()
+
+    # --- limits and dynamics --------------------------------------------------------------------
+
+    def _limits(self) -> LimitSummary:
+        plan = self.inputs.plan
+        check = check_limits(
+            joint_names=plan.joint_names,
+            t=plan.t,
+            q=plan.q,
+            qd=plan.qd,
+            qdd=plan.qdd,
+            limits=self.inputs.robot.limits,
+            settings=self.settings.limits,
+        )
+        joints = [JointLimitRecord(**vars(use)) for use in check.joints]
+        return LimitSummary(joints=joints, violations=list(check.violations), passed=check.passed)
+
+    def execute(self, *, progress: Progress | None = None) -> ExecutionRecord:
+        """Stream the plan through `PyBulletController` and record what the arm did."""
+        plan = self.inputs.plan
+        controller = PyBulletController(
+            self.inputs.robot,
+            robot_dir=self.inputs.robot_dir,
+            rate_hz=plan.rate_hz,
+            substeps=self.settings.dynamic.substeps,
+        )
+        try:
+            report = None if progress is None else (lambda d, n: progress("execute", d, n))
+            return execute(controller, t=plan.t, q=plan.q, qd=plan.qd, progress=report)
+        finally:
+            controller.close()
+
+    def _dynamic(self, commanded: ReplayResult, *, progress: Progress | None) -> DynamicSummary:
+        record = self.execute(progress=progress)
+        executed = self.replay(record.q_measured, progress=progress, stage="replay executed")
+        tcp_error = np.linalg.norm(
+            executed.tcp_positions_base - commanded.tcp_positions_base, axis=1
+        )
+        reasons = []
+        worst = float(record.max_tracking_error.max())
+        limit = self.settings.dynamic.max_tracking_error_rad
+        if worst > limit:
+            reasons.append(
+                f"tracking error {math.degrees(worst):.2f} deg over {math.degrees(limit):.2f}"
+            )
+        reasons += [
+            f"executed cut {c.cut_id}: {'; '.join(c.reasons)}"
+            for c in executed.cuts
+            if not c.passed
+        ]
+        forbidden = executed.clearance.forbidden_contacts
+        reasons += [
+            f"executed motion: {c.robot_link} with {c.body} at {c.t_start:.2f} s"
+            for c in forbidden
+            if c.cut_id is None
+        ]
+        return DynamicSummary(
+            controller=record.controller,
+            max_tracking_error_rad=[float(v) for v in record.max_tracking_error],
+            rms_tracking_error_rad=[float(v) for v in record.rms_tracking_error],
+            max_tcp_error_m=float(tcp_error.max()) if len(tcp_error) else 0.0,
+            cuts=executed.cuts,
+            min_clearance_m=executed.clearance.min_clearance_m,
+            forbidden_contacts=len(forbidden),
+            passed=not reasons,
+            reasons=reasons,
+        )
+
+
+def _triple(v: np.ndarray) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _unmatched(cut: PlanCut, match: CutMatch, forbidden: list[str]) -> CutResult:
+    gap = (
+        "no reference cut at all"
+        if not math.isfinite(match.distance_m)
+        else (
+            f"no reference cut within reach: the nearest is {1000 * match.distance_m:.0f} mm away"
+        )
+    )
+    return CutResult(
+        cut_id=cut.id,
+        cane_id=cut.cane_id,
+        t_shear_close=cut.t_shear_close,
+        matched_by="none",
+        reference_cane_id=None,
+        match_distance_m=match.distance_m if math.isfinite(match.distance_m) else None,
+        position_error_m=None,
+        centreline_offset_m=None,
+        roll_error_rad=None,
+        squareness_error_rad=None,
+        jaw_crossing_tcp_m=None,
+        between_jaws=False,
+        jaw_ray_hits=0,
+        jaw_rays=0,
+        forbidden_contacts=forbidden,
+        passed=False,
+        reasons=[gap, *forbidden],
+    )
+
+
+def _clearance_summary(result: ClearanceResult, settings: ValidationSettings) -> ClearanceSummary:
+    contacts = [ContactRecord(**vars(c)) for c in result.contacts]
+    return ClearanceSummary(
+        min_clearance_m=result.min_clearance_m,
+        min_clearance_t=result.min_clearance_t,
+        min_clearance_body=result.min_clearance_body,
+        min_clearance_link=result.min_clearance_link,
+        query_distance_m=settings.clearance.query_distance_m,
+        contacts=contacts,
+        passed=not result.forbidden_contacts,
+    )
+
+
+def _plan_reasons(
+    cuts: list[CutResult],
+    clearance: ClearanceSummary,
+    limits: LimitSummary,
+    dynamic: DynamicSummary | None,
+) -> list[str]:
+    reasons = [f"cut {c.cut_id}: {'; '.join(c.reasons)}" for c in cuts if not c.passed]
+    reasons += [
+        f"contact in {'transit' if c.cut_id is None else 'cut ' + c.cut_id}: {c.robot_link} with "
+        f"{c.body} at {c.t_start:.2f}-{c.t_end:.2f} s ({1000 * c.min_distance_m:.1f} mm)"
+        for c in clearance.contacts
+        if not c.allowed and c.cut_id is None
+    ]
+    reasons += [f"limits: {v}" for v in limits.violations]
+    if dynamic is not None and not dynamic.passed:
+        reasons += [f"dynamic: {r}" for r in dynamic.reasons]
+    return reasons
+
+
+def validate_folders(
+    plan_dir: Path,
+    scene_dir: Path,
+    *,
+    settings: ValidationSettings,
+    robot: str | Path | None = None,
+    dynamic: bool = False,
+    progress: Progress | None = None,
+) -> ValidationReport:
+    """Validate the plan in `plan_dir` against the scene in `scene_dir` (no media)."""
+    with Validator(load_inputs(plan_dir, scene_dir, robot=robot), settings) as validator:
+        return validator.validate(dynamic=dynamic, progress=progress)

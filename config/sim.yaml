@@ -74,7 +74,8 @@ meshes:
 
 scene:
   T_base_row:                      # the row frame (z up from the ground) in the robot base frame
-    xyz: [0.95, 0.0, -0.45]        # row 0.95 m ahead of the base, base 0.45 m above ground
+    xyz: [0.65, 0.0, -0.80]        # row 0.65 m ahead of the base, base 0.80 m above ground
+                                   # (an arm on a platform): cuts lie 0.7-0.8 m from the base
     rpy: [0.0, 0.0, 0.0]
   include_robot: true
   other_rows: 2
@@ -87,10 +88,11 @@ camera:
   hfov_deg: 69.0
   vfov_deg: 42.0
   mount: eye_in_hand               # or fixed (fixed_eye_m looking at fixed_target_m)
-  capture_q:                       # per robot name; robots not listed capture at home
-    ur5_shear: [0.0, -1.9, 1.9, -0.5, 1.570796, 3.141593]
-  fixed_eye_m: [0.35, 0.0, 0.5]
-  fixed_target_m: [0.95, 0.0, 0.7]
+  capture_q:                       # per robot name; robots not listed capture at home. Camera
+    ur5_shear: [-0.1064, -2.4411, 2.5524, -0.2749, 1.4658, 3.1589]   # 0.2 m ahead, 0.32 m up,
+    panda_shear: [0.0, -1.0473, 0.0, -2.7576, 0.0, 1.373, 0.7854]    # 5 deg down, image upright
+  fixed_eye_m: [0.0, 0.0, 0.45]
+  fixed_target_m: [0.65, 0.0, 0.3]
   near_m: 0.05
   far_m: 30.0
 

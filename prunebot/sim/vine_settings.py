@@ -148,7 +148,11 @@ class MeshSettings(Settings):
 class SceneSettings(Settings):
     """Where the vine row stands and what else is in the world."""
 
-    T_base_row: Pose = Pose(xyz=(0.95, 0.0, -0.45))  # row frame: z up from the ground, y along
+    #: Row frame (z up from the ground, y along the row) in the base frame: the row 0.65 m ahead
+    #: of a base 0.80 m above the ground (an arm on a vineyard platform), so that the cuts, some
+    #: 0.1-0.4 m above the cordon wire, lie 0.7-0.8 m from the base, inside a UR5's or a Panda's
+    #: reach with the shear approaching horizontally.
+    T_base_row: Pose = Pose(xyz=(0.65, 0.0, -0.80))
     include_robot: bool = True
     other_rows: Annotated[int, Field(ge=0, le=6)] = 2  # rows behind the target row
     row_spacing_m: Positive = 2.5
@@ -156,7 +160,12 @@ class SceneSettings(Settings):
 
 
 def _default_capture_q() -> dict[str, tuple[float, ...]]:
-    return {"ur5_shear": (0.0, -1.9, 1.9, -0.5, 1.570796, 3.141593)}
+    # Arm drawn back so the eye-in-hand camera sits 0.2 m ahead of the base, 0.32 m up, looking
+    # along +x tilted 5 deg down with an upright image: 0.45 m from the row it sees 0.62 x 0.35 m.
+    return {
+        "ur5_shear": (-0.1064, -2.4411, 2.5524, -0.2749, 1.4658, 3.1589),
+        "panda_shear": (0.0, -1.0473, 0.0, -2.7576, 0.0, 1.373, 0.7854),
+    }
 
 
 class CameraSettings(Settings):
@@ -169,8 +178,8 @@ class CameraSettings(Settings):
     mount: Literal["eye_in_hand", "fixed"] = "eye_in_hand"
     #: Capture configuration per robot name (robot YAML `name`); robots not listed use home.
     capture_q: dict[str, tuple[float, ...]] = Field(default_factory=_default_capture_q)
-    fixed_eye_m: tuple[float, float, float] = (0.35, 0.0, 0.5)  # mount = fixed, base frame
-    fixed_target_m: tuple[float, float, float] = (0.95, 0.0, 0.7)
+    fixed_eye_m: tuple[float, float, float] = (0.0, 0.0, 0.45)  # mount = fixed, base frame
+    fixed_target_m: tuple[float, float, float] = (0.65, 0.0, 0.3)
     near_m: Positive = 0.05
     far_m: Positive = 30.0
 

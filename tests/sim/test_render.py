@@ -51,7 +51,10 @@ def test_every_visible_mask_lies_where_its_mesh_projects(capture: SimCapture) ->
         silhouette = _silhouette(capture, mesh)
         mask = inst.mask.to_full(*capture.segmentation.image_size_wh)
         grown = cv2.dilate(silhouette.astype(np.uint8), kernel).astype(bool)
-        assert np.count_nonzero(mask & ~grown) == 0, inst.id
+        # TinyRenderer and fillPoly round grazing triangles differently: allow a stray pixel
+        # beyond the 1-pixel margin (0.1 % of the mask at most).
+        outside = np.count_nonzero(mask & ~grown)
+        assert outside <= max(1, 0.001 * np.count_nonzero(mask)), (inst.id, outside)
         core = cv2.erode(silhouette.astype(np.uint8), kernel).astype(bool)
         # Inside its silhouette an organ is seen unless something is in front of it: where the
         # label image says "not the vine", a ray must hit the trellis (a wire, a post) first.

@@ -63,3 +63,19 @@ planning:
     min_radius_m: 0.001          # [m] reported cane radius is clipped to this range
     max_radius_m: 0.03
     selected_only: true          # localise only the points the pruning policy selected
+  perceived_vine:                # obstacles from perception: 3-D cane/cordon centre lines
+    depth:                       # robust mask depth per centre-line point (as above)
+      window_px: 3
+      max_window_px: 24
+      min_valid_pixels: 3
+      min_depth_m: 0.05
+      max_depth_m: 5.0
+      front_quantile: 0.1
+      behind_tolerance_m: 0.02
+    step_m: 0.02                 # [m] centre-line point spacing (bands of geodesic distance)
+    min_step_px: 3.0             # [px] narrowest band
+    closing_px: 3                # [px] closing kernel joining mask pieces split by nodes
+    min_piece_px: 6              # mask pieces smaller than this are ignored
+    radius_margin_m: 0.0         # [m] added to every perceived radius
+    min_radius_m: 0.002          # [m] perceived radii are clipped to this range
+    max_radius_m: 0.06

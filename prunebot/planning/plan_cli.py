@@ -8,7 +8,9 @@ options into a `PlanInputs` (targets + obstacles + start configuration):
   (the ground truth is never read);
 - `images`: a real capture (`--rgb --depth --camera --segmentation`), perceived and localised.
 The collision scene of the perceiving modes comes from `OBSTACLE_SOURCES` (`--obstacles`):
-`scene` (the scene folder's meshes), `none`, or a `--vine` file when one is given.
+`scene` (the scene folder's meshes; default of `scene`), `perceived` (centre lines of the canes
+and cordons reconstructed from the masks and depth; default of `images`), `none`, or a `--vine`
+file when one is given.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -35,12 +37,13 @@ from prunebot.planning.exports import default_formats, write_exports
 from prunebot.planning.localisation import Localisation
 from prunebot.planning.observation import Observation, ObservedCuts, observe_cuts
 from prunebot.planning.ordering import ORDER_POLICIES
+from prunebot.planning.perceived_vine import perceive_vine
 from prunebot.planning.planner import Progress as ProgressCallback
 from prunebot.planning.planner import plan_cuts
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.robot import Robot
 from prunebot.planning.sim_scene import SimScene
-from prunebot.planning.vine_obstacles import VineObstacles
+from prunebot.planning.vine_obstacles import VineObstacles, obstacles_from_description
 from prunebot.resources import config_dir
 
 
@@ -73,6 +76,8 @@ class PlanInputs:
         q_start: the start configuration [rad] (None: the robot's home).
         observed: perception and localisation, for the perceiving modes.
         obstacle_source: where the obstacles came from.
+        obstacle_description: the reconstructed obstacles (`perceived`), written as
+            obstacles.json.
 
     """
 
@@ -83,6 +88,7 @@ class PlanInputs:
     q_start: np.ndarray | None = None
     observed: ObservedCuts | None = None
     obstacle_source: str = "none"
+    obstacle_description: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -104,15 +110,44 @@ def _vine_file(request: PlanRequest) -> VineObstacles:
     )
 
 
-def _scene_obstacles(source: ObstacleRequest) -> VineObstacles:
+@dataclass(frozen=True)
+class ObstacleScene:
+    """A collision scene and, when it was reconstructed, its obstacle description."""
+
+    obstacles: VineObstacles
+    description: dict[str, Any] | None = None
+
+
+def _scene_obstacles(source: ObstacleRequest) -> ObstacleScene:
     if source.scene is None:
         raise InvalidInputError("--obstacles scene needs --scene (a simulated scene folder)")
-    return source.scene.obstacles(chunk_size=source.request.settings.collision.mesh_chunk_size)
+    chunk = source.request.settings.collision.mesh_chunk_size
+    return ObstacleScene(source.scene.obstacles(chunk_size=chunk))
 
 
-OBSTACLE_SOURCES: dict[str, Callable[[ObstacleRequest], VineObstacles]] = {
+def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
+    settings = source.request.settings
+    vine = perceive_vine(
+        source.observed.perception.graph,
+        source.observation.depth_m,
+        source.observation.camera,
+        settings.perceived_vine,
+    )
+    description = vine.description()
+    obstacles = obstacles_from_description(
+        description,
+        folder=Path(),
+        piece_length=settings.collision.capsule_piece_length,
+        chunk_size=settings.collision.mesh_chunk_size,
+        source="perceived vine",
+    )
+    return ObstacleScene(obstacles, description)
+
+
+OBSTACLE_SOURCES: dict[str, Callable[[ObstacleRequest], ObstacleScene]] = {
     "scene": _scene_obstacles,
-    "none": lambda source: VineObstacles(),
+    "perceived": _perceived_obstacles,
+    "none": lambda source: ObstacleScene(VineObstacles()),
 }
 """Collision scenes of the perceiving modes, by name (`--obstacles`)."""
 
@@ -164,7 +199,7 @@ def _images_mode(request: PlanRequest, report: ProgressCallback) -> PlanInputs:
         segmentation=files[3],
         perception=request.perception,
     )
-    default = "none"
+    default = "perceived"
     return _perceived_inputs(
         request, report, observation, None, files, request.robot or "ur5", None, default
     )
@@ -186,6 +221,7 @@ def _perceived_inputs(
         localisation=request.settings.localisation,
         progress=report,
     )
+    description = None
     if request.vine is not None:
         files.append(request.vine)
         obstacles, source = _vine_file(request), "vine file"
@@ -194,11 +230,12 @@ def _perceived_inputs(
         if source not in OBSTACLE_SOURCES:
             raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
         started = time.perf_counter()
-        obstacles = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
+        built = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
+        obstacles, description = built.obstacles, built.description
         observed.stage_times["obstacles"] = time.perf_counter() - started
         report("obstacles", 1, 1)
     targets = list(observed.localisation.targets)
-    return PlanInputs(targets, obstacles, files, robot, q_start, observed, source)
+    return PlanInputs(targets, obstacles, files, robot, q_start, observed, source, description)
 
 
 def _scene_robot(requested: str | None, scene: SimScene) -> str:
@@ -320,7 +357,7 @@ def plan_command(
     plan = _with_observation_times(plan, inputs.observed)
     written = write_exports(plan, out, default_formats(model.name), inputs=inputs.files)
     if inputs.observed is not None:
-        written.update(_write_observed(inputs.observed.localisation, out, inputs.files))
+        written.update(_write_observed(inputs, out))
     _summary(Console(), plan, inputs, written, time.perf_counter() - started)
 
 
@@ -338,14 +375,23 @@ def _with_observation_times(plan: CutPlan, observed: ObservedCuts | None) -> Cut
     return dataclasses.replace(plan, statistics=statistics)
 
 
-def _write_observed(localised: Localisation, out: Path, inputs: list[Path]) -> dict[str, Path]:
-    protected = {p.resolve() for p in inputs}
+def _write_observed(inputs: PlanInputs, out: Path) -> dict[str, Path]:
+    """targets.json, localisation.json and (perceived obstacles) obstacles.json."""
+    if inputs.observed is None:
+        return {}
+    localised: Localisation = inputs.observed.localisation
+    protected = {p.resolve() for p in inputs.files}
     paths = {"targets": out / "targets.json", "localisation": out / "localisation.json"}
+    if inputs.obstacle_description is not None:
+        paths["obstacles"] = out / "obstacles.json"
     for path in paths.values():
         if path.resolve() in protected:
             raise InvalidInputError(f"{path} is an input file: choose another output folder")
     save_targets(localised.targets, paths["targets"])
     paths["localisation"].write_text(json.dumps(localised.to_dict(), indent=1), encoding="utf-8")
+    if inputs.obstacle_description is not None:
+        text = json.dumps(inputs.obstacle_description, indent=1)
+        paths["obstacles"].write_text(text, encoding="utf-8")
     return paths
 
 
@@ -380,9 +426,9 @@ def _summary(
         selected = len(inputs.observed.perception.selection.selected)
         console.print(
             f"perception: {selected} cuts selected; localised {len(localised.targets)}, "
-            f"{len(localised.failures)} without depth; obstacles: {inputs.obstacle_source} "
-            f"({len(inputs.obstacles)} pieces)"
+            f"{len(localised.failures)} without depth"
         )
+        console.print(f"obstacles: {inputs.obstacle_source} ({len(inputs.obstacles)} pieces)")
         if localised.reason is not None:
             console.print(f"note: {localised.reason}")
         for failure in localised.failures:

@@ -9,6 +9,7 @@ from pydantic import Field
 
 from prunebot.planning.ik import IKSettings
 from prunebot.planning.localisation import LocalisationSettings
+from prunebot.planning.perceived_vine import PerceivedVineSettings
 from prunebot.resources import config_dir
 from prunebot.settings import Settings, load_settings
 
@@ -117,6 +118,7 @@ class PlanningSettings(Settings):
     ordering: OrderingSettings = OrderingSettings()
     ik: IKSettings = IKSettings()
     localisation: LocalisationSettings = LocalisationSettings()
+    perceived_vine: PerceivedVineSettings = PerceivedVineSettings()
 
     @classmethod
     def from_yaml(cls, path: Path) -> PlanningSettings:

@@ -351,23 +351,43 @@ def _from_description(path: Path, *, piece_length: float, chunk_size: float) -> 
         data = json.loads(text) if path.suffix == ".json" else yaml.safe_load(text)
     except (json.JSONDecodeError, yaml.YAMLError) as exc:
         raise ObstacleFileError(f"{path}: cannot parse: {exc}") from exc
+    return obstacles_from_description(
+        data,
+        folder=path.parent,
+        piece_length=piece_length,
+        chunk_size=chunk_size,
+        source=str(path),
+    )
+
+
+def obstacles_from_description(
+    data: Any,
+    *,
+    folder: Path,
+    piece_length: float = 0.02,
+    chunk_size: float = 0.1,
+    source: str = "obstacle description",
+) -> VineObstacles:
+    """Obstacles from a parsed description (see the module docstring); meshes relative to folder."""
     try:
         description = _Description.model_validate(data)
     except ValidationError as exc:
-        raise ObstacleFileError(f"{path}: {describe_validation_error(exc, _Description)}") from exc
+        raise ObstacleFileError(
+            f"{source}: {describe_validation_error(exc, _Description)}"
+        ) from exc
     pieces: list[ObstaclePiece] = []
     for role, group in (("vine", description.vine), ("trellis", description.trellis)):
         try:
             pieces += _group_pieces(
                 group,
                 role=role,
-                folder=path.parent,
+                folder=folder,
                 piece_length=piece_length,
                 chunk_size=chunk_size,
             )
         except InvalidInputError as exc:
-            raise ObstacleFileError(f"{path}: {role}: {exc}") from exc
-    logger.debug("%s: %d obstacle pieces", path, len(pieces))
+            raise ObstacleFileError(f"{source}: {role}: {exc}") from exc
+    logger.debug("%s: %d obstacle pieces", source, len(pieces))
     return VineObstacles(tuple(pieces))
 
 

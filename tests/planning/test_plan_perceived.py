@@ -59,15 +59,15 @@ def test_plan_from_images_with_a_png_depth(
         str(inputs / "instances.json"),
         "--robot",
         "ur5",
-        "--obstacles",
-        "none",
         "--out",
         str(out),
     ]
     assert run(argv) == 0
-    assert "obstacles: none" in capsys.readouterr().out
+    assert "obstacles: perceived" in capsys.readouterr().out
     plan = _check_outputs(out)
     assert len(plan["cuts"]) >= 3  # type: ignore[arg-type]
+    obstacles = json.loads((out / "obstacles.json").read_text())
+    assert obstacles["version"] == 1 and len(obstacles["vine"]["canes"]) >= 5
 
 
 def test_plan_input_modes_are_exclusive_and_complete(sim_scene: Path, tmp_path: Path) -> None:

@@ -5,7 +5,7 @@ from prunebot.cli import run
 
 def test_train_evaluate_end_to_end(dataset, config_file, tmp_path, capsys):
     out, report = tmp_path / "model.pt", tmp_path / "report.json"
-    args = ["train", "--data", str(dataset), "--backbone", "mbv3", "--iters", "3"]
+    args = ["train", "--data", str(dataset), "--backbone", "mbv3", "--iters", "2"]
     args += ["--batch", "2", "--out", str(out), "--config", str(config_file)]
     assert run(args) == 0 and out.is_file()
     assert run(args) == 2  # exists

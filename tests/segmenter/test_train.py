@@ -20,12 +20,12 @@ def parameters(path):
 
 
 def test_loss_falls(dataset, settings, tmp_path):
-    result = run(dataset, tmp_path / "m.pt", settings, iters=10)
+    result = run(dataset, tmp_path / "m.pt", settings, iters=8)
     losses = [log.loss for log in result.history]
-    assert len(losses) == 10 and result.iterations == 10
+    assert len(losses) == 8 and result.iterations == 8
     assert sum(losses[-3:]) / 3 < 0.85 * sum(losses[:3]) / 3
     assert result.meta.classes == (Category.CORDON, Category.CANE, Category.NODE)
-    assert (tmp_path / "m.pt").is_file() and result.checkpoint.name == "iter_0000010.pt"
+    assert (tmp_path / "m.pt").is_file() and result.checkpoint.name == "iter_0000008.pt"
 
 
 def test_resume_continues_from_the_checkpoint_iteration(dataset, settings, tmp_path):

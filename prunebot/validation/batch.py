@@ -160,9 +160,8 @@ def summarise(results: Sequence[CaseSummary], *, total_wall_s: float) -> BatchSu
     """Count the outcomes of a batch."""
     counts: Counter[str] = Counter()
     for result in results:
-        kinds = {
-            "input error" if result.status == "error" else reason_kind(r) for r in result.reasons
-        }
+        parts = [part for reason in result.reasons for part in reason.split("; ")]
+        kinds = {"input error" if result.status == "error" else reason_kind(p) for p in parts}
         counts.update(kinds)
     walls = [r.wall_s for r in results]
     return BatchSummary(

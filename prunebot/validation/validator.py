@@ -264,7 +264,7 @@ class Validator:
         settings = self.settings.cut
         match = self.matches[cut.id]
         forbidden = [
-            f"{c.robot_link} with {c.body} at {c.t_start:.2f}-{c.t_end:.2f} s "
+            f"contact: {c.robot_link} with {c.body} at {c.t_start:.2f}-{c.t_end:.2f} s "
             f"({1000 * c.min_distance_m:.1f} mm)"
             for c in clearance.forbidden_contacts
             if c.cut_id == cut.id

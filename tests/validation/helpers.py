@@ -1,0 +1,117 @@
+"""Small validation cases: a reachable simulated vine and plans made on it with the planner.
+
+The scene is `prunebot sim generate` with the row moved within the UR5's reach and a small image.
+Plans take their targets from the scene's true cuts (approach along base +x) and their obstacles
+from the scene's vine model as capsule canes; `drop_canes` leaves canes out of the planner's
+obstacles (the validator still sees the full scene).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from prunebot.cli import run
+from prunebot.cut_frame import cut_pose
+from prunebot.planning.cut_target import CutTarget
+from prunebot.planning.exports import default_formats, write_exports
+from prunebot.planning.planner import plan_cuts
+from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.robot import Robot
+from prunebot.planning.vine_obstacles import VineObstacles
+from prunebot.sim.vine_settings import load_sim_settings
+
+SCENE_SEED = 4
+"""A vine whose first three true cuts are reachable, one of them only past cane 4."""
+
+
+def small_sim_config(path: Path) -> Path:
+    """Sim settings: the row 0.62 m ahead, base 0.75 m up, short cordon arms, 320 x 180 image."""
+    data = load_sim_settings().model_dump(mode="json")
+    data["scene"]["T_base_row"]["xyz"] = [0.62, 0.0, -0.75]
+    data["scene"]["other_rows"] = 0
+    data["vine"]["cordon"]["arm_length_m"] = [0.3, 0.35]
+    data["camera"].update(width=320, height=180)
+    data["render"]["texture_size_px"] = 64
+    path.write_text(yaml.safe_dump(data), encoding="utf-8")
+    return path
+
+
+def generate_scene(out: Path, config: Path, *, seed: int = SCENE_SEED) -> Path:
+    """Write a scene folder with `prunebot sim generate`."""
+    status = run(
+        ["sim", "generate", "--seed", str(seed), "--out", str(out), "--config", str(config)]
+    )
+    if status != 0:
+        raise RuntimeError(f"sim generate failed with status {status}")
+    return out
+
+
+def _to_base(T_base_row: np.ndarray, points: list[list[float]]) -> list[list[float]]:
+    array = np.asarray(points, dtype=float)
+    moved = array @ T_base_row[:3, :3].T + T_base_row[:3, 3]
+    return [[float(v) for v in row] for row in moved]
+
+
+def plan_scene(
+    scene_dir: Path,
+    out: Path,
+    robot: Robot,
+    *,
+    n_targets: int | None = None,
+    drop_canes: Sequence[str] = (),
+) -> Path:
+    """Plan the scene's first `n_targets` true cuts; returns the plan folder."""
+    scene = json.loads((scene_dir / "scene.json").read_text())
+    truth = json.loads((scene_dir / "ground_truth.json").read_text())
+    T_base_row = np.asarray(scene["T_base_row"])
+    cuts = truth["cuts"][:n_targets]
+    targets = [
+        CutTarget(
+            id=f"c{c['cane_id']}",
+            T_base_cut=cut_pose(
+                np.asarray(c["p_base"]), np.array([1.0, 0.0, 0.0]), np.asarray(c["tangent_base"])
+            ),
+            cane_id=str(c["cane_id"]),
+            cane_radius=float(c["radius_m"]),
+        )
+        for c in cuts
+    ]
+    vine = scene["vine"]
+    canes = [
+        {
+            "id": str(k["id"]),
+            "radius": float(max(k["tube"]["radii"])),
+            "points": _to_base(T_base_row, k["tube"]["points"]),
+        }
+        for k in vine["canes"]
+        if str(k["id"]) not in drop_canes
+    ]
+    canes += [
+        {
+            "id": f"cordon{c['id']}",
+            "radius": float(max(c["tube"]["radii"])),
+            "points": _to_base(T_base_row, c["tube"]["points"]),
+        }
+        for c in vine["cordons"]
+    ]
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "vine.json").write_text(json.dumps({"version": 1, "vine": {"canes": canes}}))
+    obstacles = VineObstacles.from_file(out / "vine.json")
+    plan = plan_cuts(targets, robot, obstacles, PlanningSettings())
+    plan_dir = out / "plan"
+    write_exports(plan, plan_dir, default_formats(robot.name))
+    return plan_dir
+
+
+def folder_digest(folder: Path) -> dict[str, bytes]:
+    """Every file's bytes under `folder`, by relative path (to check inputs stay untouched)."""
+    return {
+        str(path.relative_to(folder)): path.read_bytes()
+        for path in sorted(folder.rglob("*"))
+        if path.is_file()
+    }

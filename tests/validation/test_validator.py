@@ -1,0 +1,89 @@
+"""The validator against a simulated scene: a clean plan, a plan blind to a cane, roll offsets."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from prunebot.planning.robot import Robot
+from prunebot.resources import resolve_robot_file
+from prunebot.validation.replay import ReplayWorld
+from prunebot.validation.report import ValidationReport
+from prunebot.validation.scene_input import load_scene
+from prunebot.validation.validator import Validator
+
+
+def test_clean_plan_validates(clean_report: ValidationReport) -> None:
+    report = clean_report
+    assert report.passed, report.reasons
+    assert len(report.cuts) >= 2
+    for cut in report.cuts:
+        assert cut.passed and cut.matched_by == "cane"
+        assert cut.position_error_m is not None and cut.position_error_m < 1e-3
+        assert cut.roll_error_rad is not None and abs(cut.roll_error_rad) < math.radians(5)
+        assert cut.between_jaws and cut.jaw_ray_hits > 0
+    assert report.clearance.passed and report.clearance.min_clearance_m > 0.002
+    assert report.limits.passed
+
+
+def test_dynamic_execution_tracks_and_passes(clean_report: ValidationReport) -> None:
+    dynamic = clean_report.dynamic
+    assert dynamic is not None and dynamic.passed, dynamic
+    assert 0.0 < max(dynamic.max_tracking_error_rad) < 0.02
+    assert dynamic.max_tcp_error_m < 0.01
+    assert len(dynamic.cuts) == len(clean_report.cuts)
+
+
+def test_plan_blind_to_a_cane_passes_the_planner_but_fails_in_pybullet(
+    blind_plan_dir: Path, blind_report: ValidationReport
+) -> None:
+    plan = json.loads((blind_plan_dir / "plan.json").read_text())
+    assert plan["gate"]["passed"] and plan["cuts"]
+    report = blind_report
+    assert not report.passed
+    forbidden = [c for c in report.clearance.contacts if not c.allowed]
+    assert forbidden and any(c.body == "cane 4" for c in forbidden)
+    assert report.clearance.min_clearance_m < 0.0
+    failed = [c for c in report.cuts if not c.passed]
+    assert failed and any("cane 4" in r for c in failed for r in c.reasons)
+    assert any("cane 4" in r for r in report.reasons)
+
+
+def test_roll_offset_of_20_degrees_shows_as_20_degrees(
+    clean_validator: Validator, clean_report: ValidationReport
+) -> None:
+    turned = clean_validator.validate(tool_roll_offset_rad=math.radians(20.0), stride=10)
+    for base, cut in zip(clean_report.cuts, turned.cuts, strict=True):
+        assert base.roll_error_rad is not None and cut.roll_error_rad is not None
+        assert math.degrees(cut.roll_error_rad - base.roll_error_rad) == pytest.approx(
+            -20.0, abs=1e-3
+        )
+        assert not cut.passed and any("roll error" in r for r in cut.reasons)
+    assert not turned.passed
+    back = clean_validator.validate(tool_roll_offset_rad=0.0, stride=10)
+    assert [c.roll_error_rad for c in back.cuts] == pytest.approx(
+        [c.roll_error_rad for c in clean_report.cuts]
+    )
+
+
+def test_pybullet_forward_kinematics_agrees_with_pinocchio(scene_dir: Path, ur5: Robot) -> None:
+    rng = np.random.default_rng(0)
+    with ReplayWorld(
+        load_scene(scene_dir), ur5, robot_dir=resolve_robot_file("ur5").parent
+    ) as world:
+        for _ in range(5):
+            q = rng.uniform(-2.0, 2.0, size=ur5.nq)
+            world.set_configuration(q)
+            np.testing.assert_allclose(world.tcp_pose(), ur5.tcp_pose(q).homogeneous, atol=1e-6)
+            np.testing.assert_allclose(world.joint_positions(), q, atol=1e-9)
+
+
+def test_report_json_round_trips(clean_report: ValidationReport, tmp_path: Path) -> None:
+    again = ValidationReport.from_json(clean_report.to_json())
+    assert again == clean_report
+    clean_report.save(tmp_path / "report.json")
+    assert ValidationReport.load(tmp_path / "report.json") == clean_report

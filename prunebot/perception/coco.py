@@ -204,15 +204,23 @@ def _from_results(
         _int(det.get("image_id"), f"{source}: detection {index}: field 'image_id'")
     ids = sorted({det["image_id"] for det in data})
     if image_id is None:
-        if len(ids) != 1:
+        if len(ids) > 1:
             raise CocoFormatError(
                 f"{source}: holds detections for {len(ids)} images; choose one with --image-id "
                 f"(ids: {ids[:20]})"
             )
-        image_id = ids[0]
+        image_id = ids[0] if ids else None
     chosen = [(i, d) for i, d in enumerate(data) if d["image_id"] == image_id]
     if not chosen:
-        raise CocoFormatError(f"{source}: no detections for image {image_id}; ids: {ids[:20]}")
+        # A detector that found nothing writes no detection: an empty segmentation, as long as
+        # the image gives its size.
+        if image_size_wh is None:
+            which = "" if image_id is None else f" for image {image_id}"
+            raise CocoFormatError(
+                f"{source}: no detections{which} (ids: {ids[:20]}); give the image (--image) "
+                "to read it as an empty segmentation of that size"
+            )
+        return Segmentation(tuple(image_size_wh), (), image_id=image_id)
     width, height = _results_size(chosen, image_size_wh, source)
     instances = []
     for index, det in chosen:

@@ -245,3 +245,12 @@ def test_polygon_with_absurd_coordinates_is_rejected():
     ann = {"id": 1, "image_id": 7, "category_id": 2, "segmentation": [[0, 0, 1e300, 0, 5, 5]]}
     with pytest.raises(CocoFormatError, match="polygon 0"):
         segmentation_from_coco(dataset([ann]), SETTINGS)
+
+
+def test_results_without_detections_are_an_empty_segmentation_of_the_given_size():
+    seg = segmentation_from_coco([], CocoSettings(), image_size_wh=(640, 360))
+    assert seg.image_size_wh == (640, 360) and seg.instances == ()
+    with pytest.raises(CocoFormatError, match="give the image"):
+        segmentation_from_coco([], CocoSettings())
+    with pytest.raises(CocoFormatError, match="no detections for image 4"):
+        segmentation_from_coco([], CocoSettings(), image_id=4)

@@ -1,4 +1,8 @@
-"""Simulation commands of the `prunebot` CLI (`prunebot sim generate | dataset | view`)."""
+"""Simulation commands of the `prunebot` CLI (`prunebot sim generate | dataset | view`).
+
+PyBullet and the scene modules are imported inside the commands: other commands of the CLI do not
+pay for them (nor see PyBullet's start-up banner).
+"""
 
 from __future__ import annotations
 
@@ -21,8 +25,6 @@ from rich.progress import (
 from prunebot.errors import InvalidInputError
 from prunebot.planning.robot import Robot
 from prunebot.resources import resolve_robot_file
-from prunebot.sim.dataset import make_dataset
-from prunebot.sim.generate import check_output_dir, simulate, write_scene
 from prunebot.sim.growth import check_seed
 from prunebot.sim.vine_settings import SimSettings, load_sim_settings
 
@@ -71,6 +73,8 @@ def generate_command(
     force: ForceOption = False,
 ) -> None:
     """Grow, render and label one vine; write the scene folder."""
+    from prunebot.sim.generate import check_output_dir, simulate, write_scene
+
     value = parse_seed(seed)
     settings, model, robot_dir, inputs = _load(robot, config)
     check_output_dir(out, force=force, inputs=tuple(inputs))
@@ -98,6 +102,9 @@ def dataset_command(
     force: ForceOption = False,
 ) -> None:
     """Render a COCO train/val set of vines (images/, train.json, val.json)."""
+    from prunebot.sim.dataset import make_dataset
+    from prunebot.sim.generate import check_output_dir
+
     value = parse_seed(seed)
     settings, model, robot_dir, inputs = _load(robot, config)
     check_output_dir(out, force=force, inputs=tuple(inputs))

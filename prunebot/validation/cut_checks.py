@@ -142,14 +142,19 @@ def jaw_ray_hits(
     settings: CutCheckSettings,
     *,
     client: int,
-) -> int:
-    """Rays along TCP x across the opening (blade plane) that hit one of `target_bodies`.
+    crossing_z_m: float | None = None,
+) -> tuple[int, int]:
+    """Rays along TCP x across the opening (blade plane): (hits on `target_bodies`, rays cast).
 
-    Cast with the shear moved out of the way by the caller, so the jaws do not stop the rays.
+    `jaw_rays` rays spread over the jaw depth, plus one at the centreline crossing's depth
+    `crossing_z_m` when given (a cane thinner than the ray spacing is still found). Cast with the
+    shear moved out of the way by the caller, so the jaws do not stop the rays.
     """
     half = settings.jaw_opening_m / 2.0
     depths = np.linspace(*settings.jaw_depth_m, settings.jaw_rays)
+    if crossing_z_m is not None:
+        depths = np.append(depths, crossing_z_m)
     starts = transform_points(T_base_tcp, np.array([[-half, 0.0, z] for z in depths]))
     ends = transform_points(T_base_tcp, np.array([[half, 0.0, z] for z in depths]))
     results = p.rayTestBatch(starts.tolist(), ends.tolist(), physicsClientId=client)
-    return sum(1 for hit in results if hit[0] in target_bodies)
+    return sum(1 for hit in results if hit[0] in target_bodies), len(depths)

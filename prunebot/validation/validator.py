@@ -17,6 +17,7 @@ from pathlib import Path
 from types import TracebackType
 
 import numpy as np
+import pybullet as p
 
 from prunebot.errors import NotFoundError, RobotMismatchError
 from prunebot.planning.robot import Robot
@@ -279,12 +280,12 @@ class Validator:
         centreline = self.inputs.scene.centreline(reference.cane_id)
         crossing, inside = (None, False)
         offset = None
-        hits = 0
+        hits, rays = 0, 0
         if centreline is not None:
             crossing, inside = check_jaws(T_base_tcp, centreline, reference, settings)
-            distances = np.linalg.norm(centreline.points_base - T_base_tcp[:3, 3], axis=1)
-            offset = float(distances.min())
-            hits = self._ray_hits(T_base_tcp, reference.cane_id)
+            offset = _distance_to_polyline(T_base_tcp[:3, 3], centreline.points_base)
+            depth = None if crossing is None else float(crossing[2])
+            hits, rays = self._ray_hits(T_base_tcp, reference.cane_id, crossing_z_m=depth)
         reasons = list(forbidden)
         if match.by == "distance":
             reasons.insert(
@@ -319,23 +320,29 @@ class Validator:
             jaw_crossing_tcp_m=None if crossing is None else _triple(crossing),
             between_jaws=inside,
             jaw_ray_hits=hits,
-            jaw_rays=settings.jaw_rays,
+            jaw_rays=rays,
             forbidden_contacts=forbidden,
             passed=not reasons,
             reasons=reasons,
         )
 
-    def _ray_hits(self, T_base_tcp: np.ndarray, cane_id: str) -> int:
+    def _ray_hits(
+        self, T_base_tcp: np.ndarray, cane_id: str, *, crossing_z_m: float | None
+    ) -> tuple[int, int]:
         """Rays across the jaws against the cane and its nodes, with the shear out of the way."""
         world = self.world
         bodies = {b for b, info in world.bodies.items() if info.cane_id == cane_id}
-        import pybullet as p
-
         p.resetBasePositionAndOrientation(
             world.shear, [0.0, 0.0, 1.0e3], [0.0, 0.0, 0.0, 1.0], physicsClientId=world.client
         )
         try:
-            return jaw_ray_hits(T_base_tcp, bodies, self.settings.cut, client=world.client)
+            return jaw_ray_hits(
+                T_base_tcp,
+                bodies,
+                self.settings.cut,
+                client=world.client,
+                crossing_z_m=crossing_z_m,
+            )
         finally:
             world.attach_shear()
 
@@ -405,6 +412,15 @@ class Validator:
             passed=not reasons,
             reasons=reasons,
         )
+
+
+def _distance_to_polyline(point: np.ndarray, polyline: np.ndarray) -> float:
+    """Distance [m] from `point` (3,) to the segments of `polyline` (k, 3)."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    lengths = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
+    s = np.clip(np.einsum("ij,ij->i", point - a, ab) / lengths, 0.0, 1.0)
+    return float(np.min(np.linalg.norm(a + s[:, None] * ab - point, axis=1)))
 
 
 def _triple(v: np.ndarray) -> tuple[float, float, float]:

@@ -2,8 +2,9 @@
 
 The scene is `prunebot sim generate` with the row moved within the UR5's reach and a small image.
 Plans take their targets from the scene's true cuts (approach along base +x) and their obstacles
-from the scene's vine model as capsule canes; `drop_canes` leaves canes out of the planner's
-obstacles (the validator still sees the full scene).
+from the scene's vine model (canes, cordons and spurs as capsule chains at their largest radius,
+nodes as capsules with their buds, the trellis wires and posts); `drop_canes` leaves canes out of
+the planner's obstacles (the validator still sees the full scene).
 """
 
 from __future__ import annotations
@@ -57,6 +58,26 @@ def _to_base(T_base_row: np.ndarray, points: list[list[float]]) -> list[list[flo
     return [[float(v) for v in row] for row in moved]
 
 
+def _trellis(
+    trellis: dict[str, list[dict[str, float]]], T_base_row: np.ndarray
+) -> dict[str, object]:
+    """The trellis as planner obstacles: wires as capsules, posts as boxes (base frame)."""
+    capsules = []
+    for wire in trellis["wires"]:
+        a, b = _to_base(
+            T_base_row,
+            [[wire["x_m"], wire["y0_m"], wire["z_m"]], [wire["x_m"], wire["y1_m"], wire["z_m"]]],
+        )
+        capsules.append({"a": a, "b": b, "radius": wire["diameter_m"] / 2.0})
+    boxes = []
+    for post in trellis["posts"]:
+        (centre,) = _to_base(T_base_row, [[post["x_m"], post["y_m"], post["height_m"] / 2.0]])
+        boxes.append(
+            {"center": centre, "size": [post["width_m"], post["width_m"], post["height_m"]]}
+        )
+    return {"capsules": capsules, "boxes": boxes}
+
+
 def plan_scene(
     scene_dir: Path,
     out: Path,
@@ -91,16 +112,33 @@ def plan_scene(
         for k in vine["canes"]
         if str(k["id"]) not in drop_canes
     ]
-    canes += [
-        {
-            "id": f"cordon{c['id']}",
-            "radius": float(max(c["tube"]["radii"])),
-            "points": _to_base(T_base_row, c["tube"]["points"]),
-        }
-        for c in vine["cordons"]
-    ]
+    for cordon in vine["cordons"]:
+        for k, tube in enumerate([cordon["tube"], *cordon["spurs"]]):
+            canes.append(
+                {
+                    "id": f"cordon{cordon['id']}_{k}",
+                    "radius": float(max(tube["radii"])),
+                    "points": _to_base(T_base_row, tube["points"]),
+                }
+            )
+    capsules = []
+    for node in vine["nodes"]:
+        if str(node["cane_id"]) in drop_canes:
+            continue
+        centre, tangent = np.asarray(node["position"]), np.asarray(node["tangent"])
+        half = 0.5 * float(node["length_m"]) * tangent
+        ends = _to_base(T_base_row, [list(centre - half), list(centre + half)])
+        radius = float(node["radius_m"]) + float(node["bud_height_m"])
+        capsules.append(
+            {"a": ends[0], "b": ends[1], "radius": radius, "cane_id": str(node["cane_id"])}
+        )
     out.mkdir(parents=True, exist_ok=True)
-    (out / "vine.json").write_text(json.dumps({"version": 1, "vine": {"canes": canes}}))
+    description = {
+        "version": 1,
+        "vine": {"canes": canes, "capsules": capsules},
+        "trellis": _trellis(vine["trellis"], T_base_row),
+    }
+    (out / "vine.json").write_text(json.dumps(description))
     obstacles = VineObstacles.from_file(out / "vine.json")
     plan = plan_cuts(targets, robot, obstacles, PlanningSettings())
     plan_dir = out / "plan"

@@ -90,7 +90,9 @@ def validate_command(
     ] = False,
     robot: RobotOption = None,
     config: ConfigOption = None,
-    fps: Annotated[float, typer.Option("--fps", help="Animation frame rate [Hz].", min=0.1)] = 4.0,
+    fps: Annotated[
+        float, typer.Option("--fps", help="Animation frame rate, in frames per second.", min=0.1)
+    ] = 4.0,
 ) -> None:
     """Replay a plan in PyBullet against a scene; report per cut and for the plan."""
     if scene is None:
@@ -163,9 +165,11 @@ def roll_tune_command(
     scene: SceneOption = None,
     offset_range: Annotated[
         tuple[float, float],
-        typer.Option("--range", help="Lowest and highest roll offset [deg].", min=-180, max=180),
+        typer.Option(
+            "--range", help="Lowest and highest roll offset, in degrees.", min=-180, max=180
+        ),
     ] = (-30.0, 30.0),
-    step: Annotated[float, typer.Option("--step", help="Offset step [deg].")] = 5.0,
+    step: Annotated[float, typer.Option("--step", help="Offset step, in degrees.")] = 5.0,
     fit: Annotated[
         Path | None,
         typer.Option("--fit", help="CSV of commanded_deg, measured_deg (blade angles): fit."),

@@ -132,7 +132,7 @@ def plot_joints(
             axis.plot(plan.t, values[:, j], color=colour, linewidth=1.0, label=name)
             for bound in (low[j], high[j]):
                 axis.axhline(bound, color=colour, linestyle="--", linewidth=0.6, alpha=0.6)
-        span = max(float(np.max(np.abs(values))) * 1.3, 1e-3)
+        span = 1.1 * max(float(np.max(np.abs(values))), float(np.max(np.abs([low, high]))), 1e-3)
         axis.set_ylim(-span, span)
         axis.set_ylabel(label)
         for segment in plan.segments:

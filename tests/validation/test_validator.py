@@ -14,7 +14,8 @@ from prunebot.resources import resolve_robot_file
 from prunebot.validation.replay import ReplayWorld
 from prunebot.validation.report import ValidationReport
 from prunebot.validation.scene_input import load_scene
-from prunebot.validation.validator import Validator
+from prunebot.validation.settings import ValidationSettings
+from prunebot.validation.validator import Validator, load_inputs
 
 
 def test_clean_plan_validates(clean_report: ValidationReport) -> None:
@@ -87,3 +88,25 @@ def test_report_json_round_trips(clean_report: ValidationReport, tmp_path: Path)
     assert again == clean_report
     clean_report.save(tmp_path / "report.json")
     assert ValidationReport.load(tmp_path / "report.json") == clean_report
+
+
+def test_target_cane_contact_is_allowed_only_near_the_cut_in_its_cut_phase(
+    clean_plan_dir: Path, scene_dir: Path, settings: ValidationSettings
+) -> None:
+    """With a 12 mm contact distance the open jaws "touch" the cane they cut: allowed."""
+    clearance = settings.clearance.model_copy(update={"min_clearance_m": 0.012})
+    wide = settings.model_copy(update={"clearance": clearance})
+    with Validator(load_inputs(clean_plan_dir, scene_dir), wide) as validator:
+        report = validator.validate(stride=2)
+        cane_of_cut = {c.id: c.cane_id for c in validator.inputs.plan.cuts}
+    allowed = [c for c in report.clearance.contacts if c.allowed]
+    assert allowed
+    for contact in allowed:
+        assert contact.cut_id is not None
+        kind, instance = contact.body.split()
+        assert kind in {"cane", "node"}
+        if kind == "cane":
+            assert instance == cane_of_cut[contact.cut_id]
+    for contact in report.clearance.contacts:
+        if contact.cut_id is None:
+            assert not contact.allowed

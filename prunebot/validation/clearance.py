@@ -109,15 +109,14 @@ class ClearanceMonitor:
         seen: set[tuple[str, str]] = set()
         for robot_body, bodies in self._candidates().items():
             for body in bodies:
-                info = self.targets[body]
                 points = p.getClosestPoints(
                     robot_body,
                     body,
                     self.settings.query_distance_m,
                     physicsClientId=self.world.client,
                 )
-                for point in points:
-                    self._point(sample, t, robot_body, info, point, active, seen)
+                if points:
+                    self._points(sample, t, robot_body, self.targets[body], points, active, seen)
         for key in [k for k in self._open if k not in seen]:
             self.contacts.append(self._open.pop(key))
 
@@ -146,37 +145,59 @@ class ClearanceMonitor:
             found[robot_body] = hits
         return found
 
-    def _point(
+    def _points(
         self,
         sample: int,
         t: float,
         robot_body: int,
         info: BodyInfo,
-        point: tuple[object, ...],
+        points: tuple[tuple[object, ...], ...],
         active: ActiveCut | None,
         seen: set[tuple[str, str]],
     ) -> None:
-        distance = float(point[8])  # type: ignore[arg-type]
-        link = self.links[robot_body].get(int(point[3]), "?")  # type: ignore[call-overload]
-        allowed = (
-            active is not None
-            and info.cane_id == active.cane_id
-            and float(np.linalg.norm(np.asarray(point[6]) - active.p_base))
-            <= self.settings.contact_zone_radius_m
-        )
-        if not allowed:
+        """Fold one getClosestPoints answer (robot body vs one target body) into the figures."""
+        distances = np.array([pt[8] for pt in points], dtype=float)
+        links = np.array([pt[3] for pt in points], dtype=int)
+        allowed = np.zeros(len(points), dtype=bool)
+        if active is not None and info.cane_id == active.cane_id:
+            on_body = np.array([pt[6] for pt in points], dtype=float)
+            reach = np.linalg.norm(on_body - active.p_base, axis=1)
+            allowed = reach <= self.settings.contact_zone_radius_m
+        names = self.links[robot_body]
+        if not allowed.all():
+            forbidden = np.flatnonzero(~allowed)
+            nearest = forbidden[int(np.argmin(distances[forbidden]))]
+            distance = float(distances[nearest])
             self.per_sample[sample] = min(self.per_sample[sample], distance)
             if distance < self.best[0]:
-                self.best = (distance, t, info.label, link)
-        if distance >= self.settings.min_clearance_m:
-            return
-        key = (link, info.label)
+                self.best = (distance, t, info.label, names.get(int(links[nearest]), "?"))
+        close = distances < self.settings.min_clearance_m
+        for link in np.unique(links[close]):
+            rows = close & (links == link)
+            self._contact(
+                (names.get(int(link), "?"), info.label),
+                t,
+                float(distances[rows].min()),
+                allowed=bool(allowed[rows].all()),
+                cut_id=None if active is None else active.cut_id,
+                seen=seen,
+            )
+
+    def _contact(
+        self,
+        key: tuple[str, str],
+        t: float,
+        distance: float,
+        *,
+        allowed: bool,
+        cut_id: str | None,
+        seen: set[tuple[str, str]],
+    ) -> None:
+        """Open or extend the contact interval of (robot link, body label)."""
         seen.add(key)
         interval = self._open.get(key)
         if interval is None:
-            self._open[key] = ContactInterval(
-                link, info.label, t, t, distance, allowed, None if active is None else active.cut_id
-            )
+            self._open[key] = ContactInterval(key[0], key[1], t, t, distance, allowed, cut_id)
             return
         interval.t_end = t
         interval.min_distance_m = min(interval.min_distance_m, distance)

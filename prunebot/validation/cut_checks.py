@@ -44,9 +44,17 @@ class CutMatch:
 
 
 def match_cut(
-    cut: PlanCut, references: Sequence[ReferenceCut], *, max_distance_m: float
+    cut: PlanCut,
+    references: Sequence[ReferenceCut],
+    *,
+    max_distance_m: float,
+    by_cane: bool = True,
 ) -> CutMatch:
-    """The nearest reference cut on the same cane within `max_distance_m`, else of any cane."""
+    """The nearest reference cut on the same cane within `max_distance_m`, else of any cane.
+
+    With `by_cane` False (plan cane ids from another namespace, e.g. perception's instance ids)
+    only the distance counts.
+    """
     p_target = cut.p_base_target
 
     def nearest(pool: list[ReferenceCut]) -> tuple[ReferenceCut | None, float]:
@@ -57,7 +65,7 @@ def match_cut(
         return pool[best], distances[best]
 
     same, d_same = nearest([r for r in references if r.cane_id == cut.cane_id])
-    if same is not None and d_same <= max_distance_m:
+    if by_cane and same is not None and d_same <= max_distance_m:
         return CutMatch(same, "cane", d_same)
     other, d_other = nearest(list(references))
     if other is not None and d_other <= max_distance_m:

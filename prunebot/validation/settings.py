@@ -17,6 +17,7 @@ class CutCheckSettings(Settings):
     """Tolerances of the per-cut checks at the shear-close event."""
 
     match_distance_m: float = Field(default=0.05, gt=0)
+    match_by: Literal["cane", "distance"] = "cane"
     position_tolerance_m: float = Field(default=0.01, gt=0)
     roll_tolerance_rad: float = Field(default=0.0873, gt=0)
     squareness_tolerance_rad: float = Field(default=0.524, gt=0)

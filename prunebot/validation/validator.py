@@ -135,7 +135,10 @@ class Validator:
         plan = inputs.plan
         self.matches = {
             cut.id: match_cut(
-                cut, inputs.scene.reference_cuts, max_distance_m=settings.cut.match_distance_m
+                cut,
+                inputs.scene.reference_cuts,
+                max_distance_m=settings.cut.match_distance_m,
+                by_cane=settings.cut.match_by == "cane",
             )
             for cut in plan.cuts
         }
@@ -287,7 +290,7 @@ class Validator:
             depth = None if crossing is None else float(crossing[2])
             hits, rays = self._ray_hits(T_base_tcp, reference.cane_id, crossing_z_m=depth)
         reasons = list(forbidden)
-        if match.by == "distance":
+        if match.by == "distance" and settings.match_by == "cane":
             reasons.insert(
                 0, f"planned on cane {cut.cane_id}, but the reference cut is on {reference.cane_id}"
             )

@@ -60,6 +60,8 @@ def test_cuts_match_by_cane_then_by_distance() -> None:
     assert match_cut(cut, [near_other, far_same], max_distance_m=0.05).by == "cane"
     assert match_cut(cut, [near_other], max_distance_m=0.05).by == "distance"
     assert match_cut(cut, [near_other], max_distance_m=0.005).reference is None
+    by_distance = match_cut(cut, [near_other, far_same], max_distance_m=0.05, by_cane=False)
+    assert by_distance.reference is near_other
 
 
 def test_quaternions_round_trip_through_pybullet() -> None:

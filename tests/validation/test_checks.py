@@ -7,6 +7,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 from prunebot.errors import InvalidInputError, MeasurementFileError
 from prunebot.planning.robot import JointLimits
@@ -175,3 +177,27 @@ def test_execute_streams_every_sample_and_records_the_lag() -> None:
     np.testing.assert_allclose(record.tracking_error[1:], 1.0)
     with pytest.raises(InvalidInputError, match="resample"):
         execute(_Recorder(), t=t * 2, q=q, qd=np.zeros_like(q))
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    seed=st.integers(0, 2**31 - 1),
+    offset_deg=st.floats(-80.0, 80.0),
+    symmetric=st.booleans(),
+)
+def test_a_roll_offset_adds_to_the_roll_error(
+    seed: int, offset_deg: float, symmetric: bool
+) -> None:
+    rng = np.random.default_rng(seed)
+    R, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    R *= np.sign(np.linalg.det(R))
+    T = np.eye(4)
+    T[:3, :3] = R
+    tangent = rng.normal(size=3)
+    assume(abs(tangent @ R[:, 2]) < 0.9 * np.linalg.norm(tangent))
+    period = math.pi if symmetric else 2 * math.pi
+    before = roll_error_rad(T, tangent, symmetric=symmetric)
+    after = roll_error_rad(T @ rotation_z(math.radians(offset_deg)), tangent, symmetric=symmetric)
+    difference = (after - before + math.radians(offset_deg) + period / 2) % period - period / 2
+    assert abs(difference) < 1e-9
+    assert -period / 2 <= before < period / 2

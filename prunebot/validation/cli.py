@@ -23,9 +23,7 @@ from rich.table import Table
 from prunebot.errors import InvalidInputError, OutputPathError
 
 if TYPE_CHECKING:
-    from prunebot.validation.report import ValidationReport
     from prunebot.validation.settings import ValidationSettings
-    from prunebot.validation.validator import Validator
 
 SceneOption = Annotated[
     Path | None, typer.Option("--scene", help="Scene folder (`prunebot sim generate`).")
@@ -116,46 +114,14 @@ def validate_command(
         report = validator.validate(dynamic=dynamic, progress=report_progress)
         out.mkdir(parents=True, exist_ok=True)
         if not no_media:
-            report = _write_media(validator, report, out, fps=fps, progress=report_progress)
+            from prunebot.validation.media import write_media
+
+            report = write_media(validator, report, out, fps=fps, progress=report_progress)
     report.save(out / "report.json")
     print_report(report, Console())
     Console().print(f"wrote {out / 'report.json'}")
     if not report.passed:
         raise typer.Exit(code=1)
-
-
-def _write_media(
-    validator: Validator,
-    report: ValidationReport,
-    out: Path,
-    *,
-    fps: float,
-    progress: object,
-) -> ValidationReport:
-    from prunebot.validation import media
-
-    plan, limits = validator.inputs.plan, validator.inputs.robot.limits
-    started = time.perf_counter()
-    files: dict[str, str] = {}
-    for path in media.render_cuts(validator.world, plan, report, out / "cuts"):
-        files[path.stem] = str(path)
-    joints = media.plot_joints(
-        plan, limits.lower, limits.upper, limits.velocity, limits.acceleration, out / "joints.png"
-    )
-    files["joints"] = str(joints)
-    report_stage = progress if callable(progress) else None
-    frames = media.animation_frames(
-        validator.world,
-        plan,
-        fps=fps,
-        max_frames=120,
-        width=320,
-        height=240,
-        progress=None if report_stage is None else (lambda d, n: report_stage("animation", d, n)),
-    )
-    files["animation"] = str(media.write_animation(frames, out / "execution", fps=fps))
-    timings = dict(report.timings_s, media=time.perf_counter() - started)
-    return report.model_copy(update={"media": files, "timings_s": timings})
 
 
 def roll_tune_command(

@@ -9,14 +9,19 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from prunebot.camera import CameraModel
 from prunebot.validation.plan_input import LoadedPlan
 from prunebot.validation.replay import ReplayWorld
+
+if TYPE_CHECKING:
+    from prunebot.validation.validator import Validator
 from prunebot.validation.report import ValidationReport
 
 logger = logging.getLogger(__name__)
@@ -198,3 +203,36 @@ def write_animation(frames: list[np.ndarray], path_stem: Path, *, fps: float) ->
     path = path_stem.with_suffix(".png")
     plt.imsave(path, strip)
     return path
+
+
+def write_media(
+    validator: Validator,
+    report: ValidationReport,
+    out: Path,
+    *,
+    fps: float = 4.0,
+    max_frames: int = 120,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> ValidationReport:
+    """Write cuts/cut_<id>.png, joints.png and the animation into `out`; the report lists them."""
+    plan, limits = validator.inputs.plan, validator.inputs.robot.limits
+    started = time.perf_counter()
+    files: dict[str, str] = {}
+    for path in render_cuts(validator.world, plan, report, out / "cuts"):
+        files[path.stem] = str(path)
+    joints = plot_joints(
+        plan, limits.lower, limits.upper, limits.velocity, limits.acceleration, out / "joints.png"
+    )
+    files["joints"] = str(joints)
+    frames = animation_frames(
+        validator.world,
+        plan,
+        fps=fps,
+        max_frames=max_frames,
+        width=320,
+        height=240,
+        progress=None if progress is None else (lambda d, n: progress("animation", d, n)),
+    )
+    files["animation"] = str(write_animation(frames, out / "execution", fps=fps))
+    timings = dict(report.timings_s, media=time.perf_counter() - started)
+    return report.model_copy(update={"media": files, "timings_s": timings})

@@ -220,7 +220,8 @@ def _from_results(
                 f"{source}: no detections{which} (ids: {ids[:20]}); give the image (--image) "
                 "to read it as an empty segmentation of that size"
             )
-        return Segmentation(tuple(image_size_wh), (), image_id=image_id)
+        width, height = int(image_size_wh[0]), int(image_size_wh[1])
+        return Segmentation((width, height), (), image_id=image_id)
     width, height = _results_size(chosen, image_size_wh, source)
     instances = []
     for index, det in chosen:

@@ -225,26 +225,21 @@ class QPInverseKinematics:
         """Solve from the seed, home, then random restarts until success or budget."""
         targets = self.admissible_poses(T_base_target)
         started = time.perf_counter()
-        best: _Attempt | None = None
+        failed: list[_Attempt] = []
         iterations = 0
-        attempts = 0
-        for seed in self._seeds(q_seed):
-            attempt = self._descend(targets, seed, None)
-            attempts += 1
+        for attempt in self._attempts(targets, q_seed, started):
             iterations += attempt.iterations
             if attempt.converged:
+                attempts = len(failed) + 1
                 return self._result(targets, attempt, attempts=attempts, iterations=iterations)
-            if best is None or _score(attempt) < _score(best):
-                best = attempt
-            if self._out_of_budget(attempts, started):
-                break
-        assert best is not None  # at least one seed is always tried
+            failed.append(attempt)
+        best = min(failed, key=_score)
         return self._result(
             targets,
             best,
-            attempts=attempts,
+            attempts=len(failed),
             iterations=iterations,
-            reason=self._failure_reason(best, attempts, started),
+            reason=self._failure_reason(best, len(failed), started),
         )
 
     def solve_branches(
@@ -260,28 +255,34 @@ class QPInverseKinematics:
         targets = self.admissible_poses(T_base_target)
         started = time.perf_counter()
         found: list[IKResult] = []
-        best: _Attempt | None = None
+        failed: list[_Attempt] = []
         iterations = attempts = 0
-        for seed in self._seeds(q_seed):
-            attempt = self._descend(targets, seed, None)
+        for attempt in self._attempts(targets, q_seed, started):
             attempts += 1
             iterations += attempt.iterations
-            if attempt.converged and self._is_new(attempt.q, found):
+            if not attempt.converged:
+                failed.append(attempt)
+            elif self._is_new(attempt.q, found):
                 found.append(
                     self._result(targets, attempt, attempts=attempts, iterations=attempt.iterations)
                 )
                 if len(found) == n_solutions:
                     break
-            elif not attempt.converged and (best is None or _score(attempt) < _score(best)):
-                best = attempt
-            if self._out_of_budget(attempts, started):
-                break
         reference = self._start(q_seed) if q_seed is not None else self.robot.q_home
         found.sort(key=lambda result: float(np.linalg.norm(result.q - reference)))
         reason = None
         if not found:
-            reason = self._failure_reason(best, attempts, started) if best else "no attempt"
+            reason = self._failure_reason(min(failed, key=_score), attempts, started)
         return IKBranches(found, attempts=attempts, iterations=iterations, reason=reason)
+
+    def _attempts(
+        self, targets: AdmissibleTcpPoses, q_seed: np.ndarray | None, started: float
+    ) -> Iterator[_Attempt]:
+        """One local solve per seed, until the attempt or time budget runs out."""
+        for count, seed in enumerate(self._seeds(q_seed), start=1):
+            yield self._descend(targets, seed, None)
+            if self._out_of_budget(count, started):
+                return
 
     # -- one seed -------------------------------------------------------------------------------
 

@@ -6,8 +6,8 @@ perception on instances.json, localisation with depth.npy and camera.yaml, the c
 transits + timing and the safety gate, starting at the capture configuration. Reported per vine:
 planning time by stage, execution duration (per vine and per planned cut), the optimised order's
 estimated transit time against the naive order (left-to-right, first candidates) and, on a small
-case made of the vine's first `--small` targets (left to right), against the exact optimum
-(Held-Karp), all measured in the same run.
+case made of the vine's first `--small` planned cuts (left to right) planned again, against the
+exact optimum (Held-Karp), all measured in the same run.
 
 Scenes: the row 0.75 m ahead of the base (within the UR5's reach), 640 x 360 fixed camera at
 (-0.35, 0, 0.6) m; `standard` vines use config/sim.yaml's vine settings, `dense` vines closer spurs
@@ -90,7 +90,7 @@ def scene_settings(family: str) -> SimSettings:
 def run_scene(
     robot: Robot, family: str, seed: int, folder: Path, *, obstacles: str, small: int
 ) -> dict[str, Any]:
-    """Render one scene, plan it whole and on its first `small` targets; return the figures."""
+    """Render one scene, plan it whole and on its first `small` planned cuts; return figures."""
     settings = scene_settings(family)
     out = folder / f"{family}_{seed}"
     write_scene(simulate(settings, seed=seed, robot=robot, robot_dir=robots_dir()), settings, out)
@@ -111,7 +111,8 @@ def run_scene(
     plan = plan_cuts(targets, robot, world, planning, q_start=scene.q_capture)
     wall = time.perf_counter() - started
     stage_times.update(plan.statistics.stage_times)
-    first = sorted(targets, key=lambda t: (t.pixel or (0.0, 0.0))[0])[:small]
+    planned = sorted((c.target for c in plan.cuts), key=lambda t: (t.pixel or (0.0, 0.0))[0])
+    first = planned[:small]
     small_plan = plan_cuts(first, robot, world, planning, q_start=scene.q_capture)
     s = plan.statistics
     return {
@@ -204,7 +205,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--json", type=Path, default=None)
     parser.add_argument("--obstacles", choices=sorted(OBSTACLE_SOURCES), default="scene")
-    parser.add_argument("--small", type=int, default=6, help="Targets of the exact-order case.")
+    parser.add_argument("--small", type=int, default=6, help="Cuts of the exact-order case.")
     parser.add_argument("--scenes", type=int, default=len(SCENES), help="Use the first N scenes.")
     args = parser.parse_args(argv)
     robot = Robot.load("ur5")
@@ -220,7 +221,7 @@ def main(argv: list[str] | None = None) -> int:
                 f"{case['planning_time']:.2f} s"
             )
     summary = summarise(cases)
-    Console().print(_table(cases, summary))
+    Console(width=220).print(_table(cases, summary))
     if args.json is not None:
         data = {"obstacles": args.obstacles, "summary": summary, "cases": cases}
         args.json.write_text(json.dumps(data, indent=2))

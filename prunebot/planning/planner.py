@@ -133,6 +133,7 @@ def _context(
         simplify_time=t.simplify_time,
         planner_range=t.rrt_range,
         random_seed=t.random_seed,
+        attempts=t.rrt_attempts,
     )
     timing = settings.timing
     limits = Limits.of(
@@ -335,18 +336,37 @@ def _pieces(
 def _transit(context: _Context, q_from: np.ndarray, q_to: np.ndarray) -> TransitPath:
     key = (q_from.tobytes(), q_to.tobytes())
     if key not in context.transit_cache:
-        context.transit_cache[key] = context.transit.plan(q_from, q_to)
+        context.transit_cache[key] = context.transit.plan(
+            q_from, q_to, via=_via_configurations(context, q_from, q_to)
+        )
     return context.transit_cache[key]
+
+
+def _via_configurations(
+    context: _Context, q_from: np.ndarray, q_to: np.ndarray
+) -> list[np.ndarray]:
+    """Middle vertices tried for a two-segment transit before RRTConnect.
+
+    The plan's start and the robot's home (free poses away from the vine), then the two corners
+    of the path that moves the first (base) joint alone: first, or last.
+    """
+    base_first = np.concatenate((q_to[:1], q_from[1:]))
+    base_last = np.concatenate((q_from[:1], q_to[1:]))
+    return [context.q_start, context.robot.q_home, base_first, base_last]
 
 
 def _transit_pieces(
     context: _Context, transit: TransitPath, cut_id: str | None
 ) -> list[PlannedSegment]:
-    if transit.method == "straight":
-        segment = rest_to_rest(
-            transit.waypoints[0], transit.waypoints[1], context.limits, dt=context.dt
-        )
-        return [PlannedSegment("transit", segment, cut_id, "ruckig")]
+    if transit.method in ("straight", "via"):
+        # Rest to rest along each checked straight segment (phase-synchronised ruckig).
+        label = "ruckig" if transit.method == "straight" else "ruckig+via"
+        return [
+            PlannedSegment(
+                "transit", rest_to_rest(a, b, context.limits, dt=context.dt), cut_id, label
+            )
+            for a, b in itertools.pairwise(transit.waypoints)
+        ]
     t = context.settings.transit
     dense = _resample_polyline(transit.waypoints, step=t.spline_waypoint_step)
     timed = time_path(

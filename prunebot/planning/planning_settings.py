@@ -57,6 +57,11 @@ class TransitSettings(Settings):
     rrt_time_budget: float = Field(default=1.0, gt=0, description="RRTConnect time [s].")
     simplify_time: float = Field(default=0.2, gt=0, description="Path simplification time [s].")
     rrt_range: float = Field(default=0.0, ge=0, description="RRT step [rad]; 0 = OMPL's default.")
+    rrt_attempts: int = Field(
+        default=2,
+        ge=1,
+        description="RRTConnect runs before a transit fails (not found / collides).",
+    )
     random_seed: int = Field(default=1, ge=1, description="OMPL seed (set once per process).")
     spline_waypoint_step: float = Field(
         default=0.05, gt=0, description="RRT polyline resampled every this many rad before timing."

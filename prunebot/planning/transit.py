@@ -1,9 +1,12 @@
 """Transits: collision-free joint paths between two configurations (cut to cut, home to cut).
 
 First the straight joint-space segment, checked densely (every `check_step` [rad] of the largest
-joint motion). When it collides, OMPL's RRTConnect plans in the joint-limit box within a time
-budget, its path is simplified (shortcutting, within `simplify_time`), and the simplified polyline
-is checked again at the same density before it is returned.
+joint motion). When it collides, two straight segments through each given via configuration (the
+plan's start pose, known to be free and away from the vine) are checked the same way; the first
+free one is used. When none is, OMPL's RRTConnect plans in the joint-limit box within a time
+budget (validity checked at half the dense step), its path is simplified (shortcutting, within
+`simplify_time`), and the simplified polyline is checked again at the dense step before it is
+returned; a run that finds nothing or fails that check is repeated up to `attempts` times.
 
 Seeding: OMPL's random generator is global to the process and can only be seeded before its first
 use, so `random_seed` takes effect for the first planner of a process (`ompl.util.RNG.setSeed`);
@@ -13,6 +16,7 @@ later plans in the same process continue that random sequence.
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -34,13 +38,14 @@ class TransitPath:
     """A checked joint path.
 
     Attributes:
-        method: `straight` (one segment) or `rrt` (RRTConnect + simplification).
+        method: `straight` (one segment), `via` (two segments through a via configuration) or
+            `rrt` (RRTConnect + simplification).
         waypoints: the polyline's vertices, shape (K, nq), start and goal included.
         reason: why no path was found (then `waypoints` is empty); None on success.
 
     """
 
-    method: Literal["straight", "rrt", "none"]
+    method: Literal["straight", "via", "rrt", "none"]
     waypoints: np.ndarray
     reason: str | None = None
 
@@ -51,7 +56,7 @@ class TransitPath:
 
 
 class TransitPlanner:
-    """Straight segment first, RRTConnect when it collides."""
+    """Straight segment first, then through a via configuration, RRTConnect when both collide."""
 
     def __init__(
         self,
@@ -62,9 +67,15 @@ class TransitPlanner:
         simplify_time: float,
         planner_range: float = 0.0,
         random_seed: int = 0,
+        attempts: int = 2,
     ) -> None:
-        """`check_step` [rad], `time_budget` and `simplify_time` [s], `planner_range` [rad]."""
+        """`check_step` [rad], `time_budget` and `simplify_time` [s], `planner_range` [rad].
+
+        `attempts`: RRTConnect runs before giving up, when a path is not found or fails the dense
+        check (each run has the whole `time_budget`).
+        """
         self.checker = checker
+        self.attempts = max(1, attempts)
         self.check_step = check_step
         self.time_budget = time_budget
         self.simplify_time = simplify_time
@@ -77,23 +88,34 @@ class TransitPlanner:
         dense = densify(np.asarray(waypoints, dtype=float), max_step=self.check_step)
         return self.checker.path_contact(dense, zone) is None
 
-    def plan(self, q_start: np.ndarray, q_goal: np.ndarray) -> TransitPath:
-        """A collision-free path from `q_start` to `q_goal` (both must be free)."""
+    def plan(
+        self, q_start: np.ndarray, q_goal: np.ndarray, *, via: Sequence[np.ndarray] = ()
+    ) -> TransitPath:
+        """A collision-free path from `q_start` to `q_goal` (both must be free).
+
+        `via`: collision-free configurations, shape (nq,) each, tried in order as the middle
+        vertex of a two-segment path before RRTConnect.
+        """
         straight = np.vstack((q_start, q_goal))
         if self.is_free(straight):
             return TransitPath("straight", straight)
-        path = self._rrt(q_start, q_goal)
-        if path is None:
-            return TransitPath(
-                "none",
-                np.zeros((0, len(q_start))),
-                f"RRTConnect found no path in {self.time_budget:.2f} s",
-            )
-        if not self.is_free(path):
-            return TransitPath(
-                "none", np.zeros((0, len(q_start))), "the RRT path collides when checked densely"
-            )
-        return TransitPath("rrt", path)
+        for q_via in via:
+            if np.allclose(q_via, q_start) or np.allclose(q_via, q_goal):
+                continue
+            through = np.vstack((q_start, q_via, q_goal))
+            if self.is_free(through):
+                return TransitPath("via", through)
+        reason = "no RRTConnect attempt"
+        for _ in range(self.attempts):
+            path = self._rrt(q_start, q_goal)
+            if path is None:
+                reason = f"RRTConnect found no path in {self.time_budget:.2f} s"
+            elif not self.is_free(path):
+                reason = "the RRT path collides when checked densely"
+            else:
+                return TransitPath("rrt", path)
+            logger.debug("transit attempt failed: %s", reason)
+        return TransitPath("none", np.zeros((0, len(q_start))), reason)
 
     def _rrt(self, q_start: np.ndarray, q_goal: np.ndarray) -> np.ndarray | None:
         robot = self.checker.robot
@@ -112,8 +134,9 @@ class TransitPlanner:
 
         setup.setStateValidityChecker(valid)
         information = setup.getSpaceInformation()
+        # Half the dense check's step, so that OMPL's path usually passes that check too.
         information.setStateValidityCheckingResolution(
-            self.check_step / max(space.getMaximumExtent(), 1e-9)
+            0.5 * self.check_step / max(space.getMaximumExtent(), 1e-9)
         )
         start, goal = space.allocState(), space.allocState()
         for i in range(n):

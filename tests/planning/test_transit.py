@@ -31,3 +31,20 @@ def test_free_transit_is_straight(ur5: Robot) -> None:
     )
     path = planner.plan(ur5.q_home, ur5.q_home + 0.2)
     assert path.method == "straight" and len(path.waypoints) == 2
+
+
+def test_a_free_via_configuration_is_used_before_rrt(ur5: Robot) -> None:
+    q_a = ur5.q_home.copy()
+    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
+    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
+    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
+    checker = CollisionChecker(ur5, VineObstacles((wall,)))
+    planner = TransitPlanner(
+        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
+    )
+    blocked = ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])  # in the block: never used
+    lifted = ur5.q_home + np.array([0.8, -0.6, 0, 0, 0, 0])
+    path = planner.plan(q_a, q_b, via=[blocked, lifted])
+    assert path.method == "via" and np.allclose(path.waypoints[1], lifted)
+    dense = densify(path.waypoints, max_step=np.radians(0.25))
+    assert not any(checker.in_collision(q) for q in dense)

@@ -27,6 +27,7 @@ planning:
     rrt_time_budget: 1.0         # [s] RRTConnect
     simplify_time: 0.2           # [s] path simplification
     rrt_range: 0.0               # [rad] 0 = OMPL's default range
+    retract_distance: 0.15       # [m] transit via backing off both ends along -z, before RRT
     rrt_attempts: 2              # RRTConnect runs before a transit fails (none found / collides)
     random_seed: 1               # OMPL's global seed (first planner of a process)
     spline_waypoint_step: 0.05   # [rad] RRT polyline resampled before toppra

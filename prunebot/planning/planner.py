@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from prunebot.errors import InvalidInputError, PlanningError
+from prunebot.planning.cartesian_path import track_line
 from prunebot.planning.collision_world import CollisionChecker, ExceptionZone
 from prunebot.planning.cut_candidates import CandidateGenerator, CutCandidate, TargetCandidates
 from prunebot.planning.cut_plan import CutPlan, PlannedCut, PlanStatistics, SkippedCut
@@ -57,6 +58,7 @@ class _Context:
     q_start: np.ndarray
     stage_times: dict[str, float]
     transit_cache: dict[tuple[bytes, bytes], TransitPath]
+    retract_cache: dict[bytes, np.ndarray | None]
 
 
 def plan_cuts(
@@ -151,6 +153,7 @@ def _context(
         limits,
         1.0 / timing.rate_for(robot.name),
         start.copy(),
+        {},
         {},
         {},
     )
@@ -345,14 +348,40 @@ def _transit(context: _Context, q_from: np.ndarray, q_to: np.ndarray) -> Transit
 def _via_configurations(
     context: _Context, q_from: np.ndarray, q_to: np.ndarray
 ) -> list[np.ndarray]:
-    """Middle vertices tried for a two-segment transit before RRTConnect.
+    """Middle vertices tried for a segmented transit before RRTConnect.
 
-    The plan's start and the robot's home (free poses away from the vine), then the two corners
-    of the path that moves the first (base) joint alone: first, or last.
+    The plan's start and the robot's home (free poses away from the vine), the two corners of the
+    path that moves the first (base) joint alone (first, or last), then backing off: both ends
+    retracted `transit.retract_distance` along their approach axes (from -> back -> across ->
+    in -> to).
     """
     base_first = np.concatenate((q_to[:1], q_from[1:]))
     base_last = np.concatenate((q_from[:1], q_to[1:]))
-    return [context.q_start, context.robot.q_home, base_first, base_last]
+    via: list[np.ndarray] = [context.q_start, context.robot.q_home, base_first, base_last]
+    back_from, back_to = _retracted(context, q_from), _retracted(context, q_to)
+    if back_from is not None and back_to is not None:
+        via.append(np.vstack((back_from, back_to)))
+    return via
+
+
+def _retracted(context: _Context, q: np.ndarray) -> np.ndarray | None:
+    """`q` with the TCP moved back along its approach axis (-z), as far as tracking reaches."""
+    key = q.tobytes()
+    if key not in context.retract_cache:
+        s = context.settings
+        T = context.robot.tcp_pose(q)
+        line = track_line(
+            context.robot,
+            q,
+            T,
+            -T.rotation[:, 2],
+            length=s.transit.retract_distance,
+            spacing=s.candidates.waypoint_spacing * 2.0,
+            max_joint_step=s.candidates.max_joint_step,
+        )
+        moved = len(line.q_path) > 1
+        context.retract_cache[key] = line.q_path[-1] if moved else None
+    return context.retract_cache[key]
 
 
 def _transit_pieces(

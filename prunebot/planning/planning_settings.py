@@ -57,6 +57,9 @@ class TransitSettings(Settings):
     rrt_time_budget: float = Field(default=1.0, gt=0, description="RRTConnect time [s].")
     simplify_time: float = Field(default=0.2, gt=0, description="Path simplification time [s].")
     rrt_range: float = Field(default=0.0, ge=0, description="RRT step [rad]; 0 = OMPL's default.")
+    retract_distance: float = Field(
+        default=0.15, ge=0, description="Back-off along -z tried before RRTConnect [m]."
+    )
     rrt_attempts: int = Field(
         default=2,
         ge=1,

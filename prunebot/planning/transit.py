@@ -1,12 +1,13 @@
 """Transits: collision-free joint paths between two configurations (cut to cut, home to cut).
 
 First the straight joint-space segment, checked densely (every `check_step` [rad] of the largest
-joint motion). When it collides, two straight segments through each given via configuration (the
-plan's start pose, known to be free and away from the vine) are checked the same way; the first
-free one is used. When none is, OMPL's RRTConnect plans in the joint-limit box within a time
-budget (validity checked at half the dense step), its path is simplified (shortcutting, within
-`simplify_time`), and the simplified polyline is checked again at the dense step before it is
-returned; a run that finds nothing or fails that check is repeated up to `attempts` times.
+joint motion). When it collides, the segments through each given via configuration (the plan's
+start pose, known to be free and away from the vine; or a sequence of them, e.g. both ends backed
+off along their approach axes) are checked the same way; the first free path is used. When none
+is, OMPL's RRTConnect plans in the joint-limit box within a time budget (validity checked at half
+the dense step), its path is simplified (shortcutting, within `simplify_time`), and the simplified
+polyline is checked again at the dense step before it is returned; a run that finds nothing or
+fails that check is repeated up to `attempts` times.
 
 Seeding: OMPL's random generator is global to the process and can only be seeded before its first
 use, so `random_seed` takes effect for the first planner of a process (`ompl.util.RNG.setSeed`);
@@ -38,7 +39,7 @@ class TransitPath:
     """A checked joint path.
 
     Attributes:
-        method: `straight` (one segment), `via` (two segments through a via configuration) or
+        method: `straight` (one segment), `via` (segments through via configurations) or
             `rrt` (RRTConnect + simplification).
         waypoints: the polyline's vertices, shape (K, nq), start and goal included.
         reason: why no path was found (then `waypoints` is empty); None on success.
@@ -93,16 +94,17 @@ class TransitPlanner:
     ) -> TransitPath:
         """A collision-free path from `q_start` to `q_goal` (both must be free).
 
-        `via`: collision-free configurations, shape (nq,) each, tried in order as the middle
-        vertex of a two-segment path before RRTConnect.
+        `via`: middle vertices tried in order before RRTConnect, each a configuration, shape
+        (nq,), or a sequence of them, shape (m, nq) (the path then has m + 1 straight segments).
         """
         straight = np.vstack((q_start, q_goal))
         if self.is_free(straight):
             return TransitPath("straight", straight)
         for q_via in via:
-            if np.allclose(q_via, q_start) or np.allclose(q_via, q_goal):
+            middle = np.atleast_2d(np.asarray(q_via, dtype=float))
+            if any(np.allclose(m, q_start) or np.allclose(m, q_goal) for m in middle):
                 continue
-            through = np.vstack((q_start, q_via, q_goal))
+            through = np.vstack((q_start, middle, q_goal))
             if self.is_free(through):
                 return TransitPath("via", through)
         reason = "no RRTConnect attempt"

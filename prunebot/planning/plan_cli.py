@@ -232,7 +232,8 @@ def _perceived_inputs(
         started = time.perf_counter()
         built = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
         obstacles, description = built.obstacles, built.description
-        observed.stage_times["obstacles"] = time.perf_counter() - started
+        times = {**observed.stage_times, "obstacles": time.perf_counter() - started}
+        observed = dataclasses.replace(observed, stage_times=times)
         report("obstacles", 1, 1)
     targets = list(observed.localisation.targets)
     return PlanInputs(targets, obstacles, files, robot, q_start, observed, source, description)

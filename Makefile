@@ -18,8 +18,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(BIN)/prunebot ik-demo --robot ur5
-	$(BIN)/prunebot ik-demo --robot panda
+	$(BIN)/prunebot demo --seed 0 --robot ur5 --out out/demo --force
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -11,6 +11,7 @@ import sys
 import typer
 
 from prunebot.datasets import cli as datasets_cli
+from prunebot.demo import cli as demo_cli
 from prunebot.errors import PrunebotError
 from prunebot.perception import cli as perception_cli
 from prunebot.planning import cli as planning_cli
@@ -43,6 +44,7 @@ planning_cli.register(app)
 sim_cli.register(app)
 segmenter_cli.register(app)
 validation_cli.register(app)
+demo_cli.register(app)
 
 
 def run(argv: list[str] | None = None) -> int:

@@ -168,14 +168,16 @@ def _scene_mode(request: PlanRequest, report: ProgressCallback) -> PlanInputs:
         raise InvalidInputError("give --scene DIR (a folder written by `prunebot sim generate`)")
     scene = SimScene.load(request.scene)
     robot = _scene_robot(request.robot, scene)
+    # --segmentation replaces the scene's perfect instances (a detector's output, say).
+    segmentation = request.segmentation or scene.segmentation
     observation = Observation.load(
         rgb=scene.rgb,
         depth=scene.depth,
         camera=scene.camera,
-        segmentation=scene.segmentation,
+        segmentation=segmentation,
         perception=request.perception,
     )
-    files = [scene.rgb, scene.depth, scene.camera, scene.segmentation, scene.folder / "scene.json"]
+    files = [scene.rgb, scene.depth, scene.camera, segmentation, scene.folder / "scene.json"]
     return _perceived_inputs(
         request, report, observation, scene, files, robot, scene.q_capture, "scene"
     )
@@ -265,8 +267,9 @@ def input_mode(request: PlanRequest) -> str:
         asked.append("targets")
     if request.scene is not None:
         asked.append("scene")
-    if any(
-        p is not None for p in (request.rgb, request.depth, request.camera, request.segmentation)
+    images = (request.rgb, request.depth, request.camera)
+    if any(p is not None for p in images) or (
+        request.segmentation is not None and request.scene is None
     ):
         asked.append("images")
     if len(asked) != 1:
@@ -319,7 +322,10 @@ def plan_command(
         typer.Option("--order", help=f"Ordering policy: {', '.join(ORDER_POLICIES)}."),
     ] = None,
 ) -> None:
-    """Plan every cut: (perception, localisation,) candidates, order, transits, timing, gate."""
+    """Plan every cut: (perception, localisation,) candidates, order, transits, timing, gate.
+
+    With --scene, --segmentation replaces the scene's instances.json (e.g. a detector's output).
+    """
     started = time.perf_counter()
     settings = PlanningSettings.from_yaml(config or config_dir() / "planning.yaml")
     request = PlanRequest(
@@ -335,8 +341,25 @@ def plan_command(
         perception=load_perception_settings(perception_config),
         robot=robot,
     )
+    planned = run_plan(request, out, order=order, console=Console(stderr=True))
+    print_plan_summary(Console(), planned, time.perf_counter() - started)
+
+
+@dataclass(frozen=True)
+class PlannedVine:
+    """What `run_plan` produced: the plan, its inputs and the files written."""
+
+    plan: CutPlan
+    inputs: PlanInputs
+    written: dict[str, Path]
+
+
+def run_plan(
+    request: PlanRequest, out: Path, *, order: str | None = None, console: Console
+) -> PlannedVine:
+    """Plan from the request's input mode, with a progress bar per stage; write every export."""
+    settings = request.settings
     mode = input_mode(request)
-    console = Console(stderr=True)
     with _StageProgress(console) as (bar, tasks):
 
         def report(stage: str, done: int, total: int) -> None:
@@ -359,7 +382,7 @@ def plan_command(
     written = write_exports(plan, out, default_formats(model.name), inputs=inputs.files)
     if inputs.observed is not None:
         written.update(_write_observed(inputs, out))
-    _summary(Console(), plan, inputs, written, time.perf_counter() - started)
+    return PlannedVine(plan, inputs, written)
 
 
 def _with_observation_times(plan: CutPlan, observed: ObservedCuts | None) -> CutPlan:
@@ -418,9 +441,9 @@ class _StageProgress:
         self.bar.stop()
 
 
-def _summary(
-    console: Console, plan: CutPlan, inputs: PlanInputs, written: dict[str, Path], wall: float
-) -> None:
+def print_plan_summary(console: Console, planned: PlannedVine, wall: float) -> None:
+    """What was perceived, planned and skipped, the stage times and the files written."""
+    plan, inputs, written = planned.plan, planned.inputs, planned.written
     stats = plan.statistics
     if inputs.observed is not None:
         localised = inputs.observed.localisation

@@ -1,0 +1,1 @@
+"""The end-to-end demo: simulated vine -> perception -> cut plan -> validation."""

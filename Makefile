@@ -37,6 +37,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.plant_graph --json $(BENCH_OUT)/plant_graph.json
 	$(BIN)/python -m benchmarks.sim --json $(BENCH_OUT)/sim.json
 	$(BIN)/python -m benchmarks.planning_core --json $(BENCH_OUT)/planning_core.json
+	$(BIN)/python -m benchmarks.planning --json $(BENCH_OUT)/planning.json
 	$(BIN)/python -m benchmarks.segmentation --json $(BENCH_OUT)/segmentation.json
 
 clean:

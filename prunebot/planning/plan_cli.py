@@ -21,7 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 import typer
@@ -31,20 +31,22 @@ from rich.table import Table
 
 from prunebot.errors import InvalidInputError, NotFoundError
 from prunebot.perception.settings import PerceptionSettings, load_perception_settings
-from prunebot.planning.cut_plan import CutPlan
 from prunebot.planning.cut_target import CutTarget, load_targets, save_targets
-from prunebot.planning.exports import default_formats, write_exports
 from prunebot.planning.localisation import Localisation
 from prunebot.planning.observation import Observation, ObservedCuts, observe_cuts
 from prunebot.planning.ordering import ORDER_POLICIES
 from prunebot.planning.perceived_vine import perceive_vine
-from prunebot.planning.planner import Progress as ProgressCallback
-from prunebot.planning.planner import plan_cuts
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.robot import Robot
 from prunebot.planning.sim_scene import SimScene
 from prunebot.planning.vine_obstacles import VineObstacles, obstacles_from_description
 from prunebot.resources import config_dir
+
+if TYPE_CHECKING:
+    # The planner and the exports import toppra, which imports matplotlib: other commands of the
+    # CLI should not pay for that, so they are imported where a plan is made.
+    from prunebot.planning.cut_plan import CutPlan
+    from prunebot.planning.planner import Progress as ProgressCallback
 
 
 @dataclass(frozen=True)
@@ -358,6 +360,9 @@ def run_plan(
     request: PlanRequest, out: Path, *, order: str | None = None, console: Console
 ) -> PlannedVine:
     """Plan from the request's input mode, with a progress bar per stage; write every export."""
+    from prunebot.planning.exports import default_formats, write_exports
+    from prunebot.planning.planner import plan_cuts
+
     settings = request.settings
     mode = input_mode(request)
     with _StageProgress(console) as (bar, tasks):

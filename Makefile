@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.planning_core --json $(BENCH_OUT)/planning_core.json
 	$(BIN)/python -m benchmarks.planning --json $(BENCH_OUT)/planning.json
 	$(BIN)/python -m benchmarks.segmentation --json $(BENCH_OUT)/segmentation.json
+	$(BIN)/python -m benchmarks.demo --seeds 50 --json $(BENCH_OUT)/demo.json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache

@@ -1,0 +1,164 @@
+"""End-to-end benchmark: `prunebot demo` over many seeded vines, with and without degradation.
+
+For each seed the whole stack runs (simulate, segment, perceive, localise, plan, validate; no
+media). A ground-truth cut counts as done when a planned cut matched to it validates with the TCP
+within 5 mm of the cut point and the roll within 5 degrees; a false cut is a planned cut that
+matches no true cut. The baseline, in the same run, is the same seeds with the simulator's perfect
+instances and exact depth (degradation off).
+
+    python -m benchmarks.demo [--seeds 50] [--start 0] [--robot ur5] [--workers 2] [--json out.json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import statistics
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from rich.console import Console
+from rich.progress import track
+from rich.table import Table
+
+POSITION_TOLERANCE_M = 0.005
+ROLL_TOLERANCE_RAD = math.radians(5.0)
+
+
+@dataclass(frozen=True)
+class VineOutcome:
+    """One vine through the stack."""
+
+    seed: int
+    degraded: bool
+    true_cuts: int
+    true_cuts_visible: int
+    planned: int
+    validated: int
+    done: int
+    false_cuts: int
+    planning_time_s: float
+    execution_time_s: float
+    wall_time_s: float
+
+
+def run_one(seed: int, robot: str, degraded: bool) -> VineOutcome:
+    """Run the demo pipeline on one seed in a scratch folder."""
+    from prunebot.demo.pipeline import demo_sim_settings, load_demo_options, run_demo
+
+    options = load_demo_options()
+    if not degraded:
+        options = options.model_copy(update={"sim": {}})
+    options = options.model_copy(update={"media": False})
+    with tempfile.TemporaryDirectory() as folder:
+        out = Path(folder)
+        summary = run_demo(
+            seed=seed,
+            robot=robot,
+            out=out,
+            options=options,
+            sim_settings=demo_sim_settings(options),
+            console=Console(quiet=True),
+        )
+        report = json.loads((out / "validation" / "report.json").read_text(encoding="utf-8"))
+    cuts = report["cuts"]
+    done = sum(
+        c["passed"]
+        and c["position_error_m"] is not None
+        and c["position_error_m"] < POSITION_TOLERANCE_M
+        and abs(c["roll_error_rad"] or math.inf) < ROLL_TOLERANCE_RAD
+        for c in cuts
+    )
+    return VineOutcome(
+        seed=seed,
+        degraded=degraded,
+        true_cuts=summary.true_cuts,
+        true_cuts_visible=summary.true_cuts_visible,
+        planned=summary.planned,
+        validated=summary.validated,
+        done=done,
+        false_cuts=sum(c["matched_by"] == "none" for c in cuts),
+        planning_time_s=summary.planning_time_s,
+        execution_time_s=summary.execution_time_s,
+        wall_time_s=summary.wall_time_s,
+    )
+
+
+def _run(job: tuple[int, str, bool]) -> VineOutcome:
+    return run_one(*job)
+
+
+def aggregate(outcomes: list[VineOutcome]) -> dict[str, Any]:
+    """Shares over all vines and medians per vine."""
+    true = sum(o.true_cuts for o in outcomes)
+    visible = sum(o.true_cuts_visible for o in outcomes)
+    done = sum(o.done for o in outcomes)
+    return {
+        "vines": len(outcomes),
+        "true_cuts": true,
+        "true_cuts_visible": visible,
+        "planned": sum(o.planned for o in outcomes),
+        "validated": sum(o.validated for o in outcomes),
+        "done": done,
+        "done_share_of_true": done / true if true else 0.0,
+        "done_share_of_visible": done / visible if visible else 0.0,
+        "false_cuts": sum(o.false_cuts for o in outcomes),
+        "median_wall_time_s": statistics.median(o.wall_time_s for o in outcomes),
+        "median_planning_time_s": statistics.median(o.planning_time_s for o in outcomes),
+        "median_execution_time_s": statistics.median(o.execution_time_s for o in outcomes),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point."""
+    parser = argparse.ArgumentParser(prog="python -m benchmarks.demo", description=__doc__)
+    parser.add_argument("--seeds", type=int, default=50, help="number of vines")
+    parser.add_argument("--start", type=int, default=0, help="first seed")
+    parser.add_argument("--robot", default="ur5")
+    parser.add_argument("--workers", type=int, default=2, help="parallel processes")
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.workers < 1:
+        parser.error("--seeds and --workers must be at least 1")
+    jobs = [
+        (seed, args.robot, degraded)
+        for degraded in (True, False)
+        for seed in range(args.start, args.start + args.seeds)
+    ]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        outcomes = list(track(pool.map(_run, jobs), total=len(jobs), description="vines"))
+    rows = {
+        "degraded (demo default)": aggregate([o for o in outcomes if o.degraded]),
+        "perfect instances, exact depth": aggregate([o for o in outcomes if not o.degraded]),
+    }
+    table = Table("input", "vines", "true (visible)", "planned", "validated", "done 5mm/5deg")
+    for column in ("share of true", "share of visible", "false cuts", "median s/vine"):
+        table.add_column(column, justify="right")
+    for name, row in rows.items():
+        table.add_row(
+            name,
+            str(row["vines"]),
+            f"{row['true_cuts']} ({row['true_cuts_visible']})",
+            str(row["planned"]),
+            str(row["validated"]),
+            str(row["done"]),
+            f"{100 * row['done_share_of_true']:.1f} %",
+            f"{100 * row['done_share_of_visible']:.1f} %",
+            str(row["false_cuts"]),
+            f"{row['median_wall_time_s']:.1f}",
+        )
+    Console().print(table)
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        report = {"benchmark": "demo", "summary": rows, "vines": [asdict(o) for o in outcomes]}
+        args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -67,3 +67,7 @@ def run(argv: list[str] | None = None) -> int:
 def main() -> None:
     """Entry point of the console script."""
     sys.exit(run())
+
+
+if __name__ == "__main__":  # `python -m prunebot.cli`, as torchrun launches it
+    main()

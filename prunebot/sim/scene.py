@@ -17,12 +17,12 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from types import TracebackType
 from typing import Any
 
 import numpy as np
 import pybullet as p
 
+from prunebot.closing import Closing
 from prunebot.errors import AssetNotFoundError, DependencyError, InvalidInputError, PrunebotError
 from prunebot.planning.robot import Robot
 from prunebot.planning.urdf_packages import package_file
@@ -155,7 +155,7 @@ class WorldBodies:
     background: list[int] = field(default_factory=list)
 
 
-class VineWorld:
+class VineWorld(Closing):
     """A PyBullet world holding one vine; close it (or use `with`) to free the connection.
 
     Args:
@@ -214,17 +214,6 @@ class VineWorld:
             p.disconnect(physicsClientId=self.client)
         self.client = -1
         self._tmp.cleanup()
-
-    def __enter__(self) -> VineWorld:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     def hide_robot(self) -> None:
         """Make the arm and the shear invisible to the camera (they still collide)."""

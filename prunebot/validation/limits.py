@@ -12,40 +12,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from prunebot.planning.robot import JointLimits
+from prunebot.validation.report import JointLimitRecord
 from prunebot.validation.settings import LimitCheckSettings
-
-
-@dataclass(frozen=True)
-class JointLimitUse:
-    """How close one joint comes to its limits.
-
-    Attributes:
-        joint: the joint name.
-        q_min, q_max: position range used [rad].
-        lower, upper: position limits [rad].
-        velocity_ratio: max |qd| / velocity limit (trajectory samples).
-        acceleration_ratio: max |qdd| / acceleration limit (trajectory samples).
-        velocity_ratio_fd: the same from finite differences of q.
-        acceleration_ratio_fd: the same from finite differences of q.
-
-    """
-
-    joint: str
-    q_min: float
-    q_max: float
-    lower: float
-    upper: float
-    velocity_ratio: float
-    acceleration_ratio: float
-    velocity_ratio_fd: float
-    acceleration_ratio_fd: float
 
 
 @dataclass(frozen=True)
 class LimitCheck:
     """Every joint's limit use and the violations found (empty: passed)."""
 
-    joints: tuple[JointLimitUse, ...]
+    joints: tuple[JointLimitRecord, ...]
     violations: tuple[str, ...]
 
     @property
@@ -79,7 +54,7 @@ def check_limits(
     uses = []
     violations = []
     for j, name in enumerate(joint_names):
-        use = JointLimitUse(
+        use = JointLimitRecord(
             joint=name,
             q_min=float(q[:, j].min()),
             q_max=float(q[:, j].max()),
@@ -99,7 +74,7 @@ def _ratio(values: np.ndarray, limit: float) -> float:
     return float(np.max(np.abs(values)) / limit) if len(values) else 0.0
 
 
-def _violations(use: JointLimitUse, settings: LimitCheckSettings) -> list[str]:
+def _violations(use: JointLimitRecord, settings: LimitCheckSettings) -> list[str]:
     found = []
     tol = settings.position_tolerance_rad
     if use.q_min < use.lower - tol or use.q_max > use.upper + tol:

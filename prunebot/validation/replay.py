@@ -15,11 +15,11 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 
 import numpy as np
 import pybullet as p
 
+from prunebot.closing import Closing
 from prunebot.errors import RobotMismatchError
 from prunebot.planning.robot import Robot
 from prunebot.sim.scene import VineWorld
@@ -47,7 +47,7 @@ class BodyInfo:
     cane_id: str | None = None
 
 
-class ReplayWorld:
+class ReplayWorld(Closing):
     """A scene + robot in PyBullet (headless); close it or use `with`.
 
     Args:
@@ -92,17 +92,6 @@ class ReplayWorld:
     def close(self) -> None:
         """Free the PyBullet connection."""
         self.world.close()
-
-    def __enter__(self) -> ReplayWorld:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # --- posing ---------------------------------------------------------------------------------
 

@@ -88,7 +88,18 @@ class ClearanceSummary(_Model):
 
 
 class JointLimitRecord(_Model):
-    """One joint's limit use (ratios: largest magnitude over the limit)."""
+    """How close one joint comes to its limits.
+
+    Attributes:
+        joint: the joint name.
+        q_min, q_max: position range used [rad].
+        lower, upper: position limits [rad].
+        velocity_ratio: max |qd| / velocity limit (trajectory samples).
+        acceleration_ratio: max |qdd| / acceleration limit (trajectory samples).
+        velocity_ratio_fd: the same from finite differences of q.
+        acceleration_ratio_fd: the same from finite differences of q.
+
+    """
 
     joint: str
     q_min: float

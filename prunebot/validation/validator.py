@@ -14,11 +14,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
 
 import numpy as np
 import pybullet as p
 
+from prunebot.closing import Closing
 from prunebot.errors import NotFoundError, RobotMismatchError
 from prunebot.planning.robot import Robot
 from prunebot.resources import resolve_robot_file
@@ -41,7 +41,6 @@ from prunebot.validation.report import (
     ContactRecord,
     CutResult,
     DynamicSummary,
-    JointLimitRecord,
     LimitSummary,
     ValidationReport,
 )
@@ -112,7 +111,7 @@ class ReplayResult:
     tcp_positions_base: np.ndarray
 
 
-class Validator:
+class Validator(Closing):
     """Validates plans against one scene and robot, reusing one PyBullet world.
 
     Args:
@@ -146,17 +145,6 @@ class Validator:
     def close(self) -> None:
         """Free the PyBullet world."""
         self.world.close()
-
-    def __enter__(self) -> Validator:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
     # --- the verdict ----------------------------------------------------------------------------
 
@@ -362,8 +350,9 @@ class Validator:
             limits=self.inputs.robot.limits,
             settings=self.settings.limits,
         )
-        joints = [JointLimitRecord(**vars(use)) for use in check.joints]
-        return LimitSummary(joints=joints, violations=list(check.violations), passed=check.passed)
+        return LimitSummary(
+            joints=list(check.joints), violations=list(check.violations), passed=check.passed
+        )
 
     def execute(self, *, progress: Progress | None = None) -> ExecutionRecord:
         """Stream the plan through `PyBulletController` and record what the arm did."""

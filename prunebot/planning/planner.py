@@ -339,8 +339,9 @@ def _pieces(
 def _transit(context: _Context, q_from: np.ndarray, q_to: np.ndarray) -> TransitPath:
     key = (q_from.tobytes(), q_to.tobytes())
     if key not in context.transit_cache:
+        exits = (_retracted(context, q_from), _retracted(context, q_to))
         context.transit_cache[key] = context.transit.plan(
-            q_from, q_to, via=_via_configurations(context, q_from, q_to)
+            q_from, q_to, via=_via_configurations(context, q_from, q_to), exits=exits
         )
     return context.transit_cache[key]
 
@@ -353,7 +354,7 @@ def _via_configurations(
     The plan's start and the robot's home (free poses away from the vine), the two corners of the
     path that moves the first (base) joint alone (first, or last), then backing off: both ends
     retracted `transit.retract_distance` along their approach axes (from -> back -> across ->
-    in -> to).
+    in -> to), and backing off to the start or home pose in between.
     """
     base_first = np.concatenate((q_to[:1], q_from[1:]))
     base_last = np.concatenate((q_from[:1], q_to[1:]))
@@ -361,6 +362,7 @@ def _via_configurations(
     back_from, back_to = _retracted(context, q_from), _retracted(context, q_to)
     if back_from is not None and back_to is not None:
         via.append(np.vstack((back_from, back_to)))
+        via += [np.vstack((back_from, q, back_to)) for q in (context.q_start, context.robot.q_home)]
     return via
 
 
@@ -387,14 +389,20 @@ def _retracted(context: _Context, q: np.ndarray) -> np.ndarray | None:
 def _transit_pieces(
     context: _Context, transit: TransitPath, cut_id: str | None
 ) -> list[PlannedSegment]:
-    if transit.method in ("straight", "via"):
-        # Rest to rest along each checked straight segment (phase-synchronised ruckig).
-        label = "ruckig" if transit.method == "straight" else "ruckig+via"
+    """Timed segments of a transit.
+
+    A straight transit is timed rest to rest (phase-synchronised ruckig). A polyline (via
+    configurations or RRT) is timed both edge by edge from rest to rest and as one smooth toppra
+    path through the resampled polyline, which blends through the corners without stopping; the
+    faster is used, the smooth one only when it is free at every controller sample (it leaves the
+    checked polyline near the corners).
+    """
+    if transit.method == "straight":
+        a, b = transit.waypoints
         return [
             PlannedSegment(
-                "transit", rest_to_rest(a, b, context.limits, dt=context.dt), cut_id, label
+                "transit", rest_to_rest(a, b, context.limits, dt=context.dt), cut_id, "ruckig"
             )
-            for a, b in itertools.pairwise(transit.waypoints)
         ]
     t = context.settings.transit
     dense = _resample_polyline(transit.waypoints, step=t.spline_waypoint_step)
@@ -405,16 +413,23 @@ def _transit_pieces(
         margin=context.settings.timing.path_limit_margin,
         gridpoints=context.settings.timing.toppra_gridpoints,
     )
-    probe = timed.evaluate(np.linspace(0.0, timed.duration, 400))[0]
-    if context.transit.is_free(probe):
-        return [PlannedSegment("transit", timed, cut_id, "toppra+rrt")]
-    logger.debug("smoothed RRT path collides: timing each polyline edge from rest to rest")
-    return [
+    edges = [
         PlannedSegment(
-            "transit", rest_to_rest(a, b, context.limits, dt=context.dt), cut_id, "ruckig+rrt"
+            "transit",
+            rest_to_rest(a, b, context.limits, dt=context.dt),
+            cut_id,
+            f"ruckig+{transit.method}",
         )
-        for a, b in zip(transit.waypoints[:-1], transit.waypoints[1:], strict=True)
+        for a, b in itertools.pairwise(transit.waypoints)
     ]
+    if timed.duration >= sum(edge.timed.duration for edge in edges):
+        return edges
+    samples = max(2, int(np.ceil(timed.duration / context.dt)) + 1)
+    probe = timed.evaluate(np.linspace(0.0, timed.duration, samples))[0]
+    if not context.transit.is_free(probe):
+        logger.debug("smoothed %s path collides: edges timed rest to rest", transit.method)
+        return edges
+    return [PlannedSegment("transit", timed, cut_id, f"toppra+{transit.method}")]
 
 
 def _resample_polyline(waypoints: np.ndarray, *, step: float) -> np.ndarray:

@@ -5,15 +5,15 @@
   segment the transit planner checked; durations are whole multiples of the controller period.
 - `time_path`: toppra for a multi-waypoint path (approach/retreat lines, RRT paths). Waypoints are
   de-duplicated and parameterised by cumulative joint distance; toppra (joint velocity and
-  acceleration constraints at `margin` x the limits) gives the time-optimal path-speed profile, or
-  None, which raises. Toppra's constant-acceleration profile has acceleration steps (unbounded
-  jerk), so the path parameter is then smoothed by a moving average of width `window` [s]
-  (2 x max(a/j) over the joints): this keeps path speed and acceleration bounded by their
-  pre-filter values, starts and ends with zero acceleration, and bounds the path jerk by
-  2 s_ddot_max / window. Finally the segment is sampled at the controller period / 4 and, if any
-  joint velocity, acceleration, finite-difference jerk or the TCP speed cap (approach lines) is
-  above its limit, slowed down uniformly (time scale k: velocity / k, acceleration / k^2, jerk /
-  k^3) until every sample passes.
+  acceleration constraints at `margin` x the limits, joint velocities tightened where the TCP
+  speed is capped) gives the time-optimal path-speed profile, or None, which raises. Toppra's
+  constant-acceleration profile has acceleration steps (unbounded jerk), so the path parameter is
+  then smoothed by a moving average of width `window` [s] (2 x max(a/j) over the joints): this
+  keeps path speed and acceleration bounded by their pre-filter values, starts and ends with zero
+  acceleration, and bounds the path jerk by 2 s_ddot_max / window. Finally the segment is sampled
+  at the controller period / 4 and, if any joint velocity, acceleration, finite-difference jerk or
+  the TCP speed cap (approach lines) is above its limit, slowed down uniformly (time scale k:
+  velocity / k, acceleration / k^2, jerk / k^3) until every sample passes.
 - `hold`: a constant configuration (the shear's dwell at the cut).
 """
 
@@ -233,7 +233,7 @@ def time_path(
     velocity = np.column_stack((-limits.velocity, limits.velocity)) * margin
     acceleration = np.column_stack((-limits.acceleration, limits.acceleration)) * margin
     constraints = [
-        toppra_constraint.JointVelocityConstraint(velocity),
+        _velocity_constraint(path, velocity, s_way, distance, tcp_speed),
         toppra_constraint.JointAccelerationConstraint(
             acceleration, discretization_scheme=toppra_constraint.DiscretizationType.Interpolation
         ),
@@ -251,6 +251,32 @@ def time_path(
     scale = _fit_scale(segment, limits, dt=dt, s_way=s_way, distance=distance, tcp_speed=tcp_speed)
     total = _whole_periods(segment.duration * scale, dt)
     return _scaled(segment, total / (segment.grid_t[-1] + window))
+
+
+def _velocity_constraint(
+    path: toppra.SplineInterpolator,
+    velocity: np.ndarray,
+    s_way: np.ndarray,
+    distance: np.ndarray | None,
+    tcp_speed: float | None,
+) -> toppra_constraint.Constraint:
+    """Joint velocity bounds (nq, 2), tightened along the path where the TCP speed is capped.
+
+    The TCP moves |d'(s)| sd metres per second (d: TCP distance along the path), joint i moves
+    |q_i'(s)| sd; bounding each joint by cap |q_i'(s)| / |d'(s)| bounds sd by cap / |d'(s)|,
+    so toppra cruises at the cap instead of the whole profile being slowed down afterwards.
+    """
+    if tcp_speed is None or distance is None:
+        return toppra_constraint.JointVelocityConstraint(velocity)
+    slope = np.abs(np.gradient(distance, s_way))
+
+    def bounds(s: float) -> np.ndarray:
+        d_slope = max(float(np.interp(s, s_way, slope)), 1e-9)
+        capped = tcp_speed * np.abs(path(s, 1)) / d_slope + 1e-9
+        upper = np.minimum(velocity[:, 1], capped)
+        return np.column_stack((-upper, upper))
+
+    return toppra_constraint.JointVelocityConstraintVarying(bounds)
 
 
 def _deduplicate(

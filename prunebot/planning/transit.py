@@ -5,9 +5,14 @@ joint motion). When it collides, the segments through each given via configurati
 start pose, known to be free and away from the vine; or a sequence of them, e.g. both ends backed
 off along their approach axes) are checked the same way; the first free path is used. When none
 is, OMPL's RRTConnect plans in the joint-limit box within a time budget (validity checked at half
-the dense step), its path is simplified (shortcutting, within `simplify_time`), and the simplified
-polyline is checked again at the dense step before it is returned; a run that finds nothing or
-fails that check is repeated up to `attempts` times.
+the dense step), its path is simplified (OMPL's shortcutting, stopped at `simplify_time`), and the
+simplified polyline is checked again at the dense step before it is returned; a run that finds
+nothing or fails that check is repeated up to `attempts` times.
+
+Exits: a cut's pre-cut pose sits among canes, where a joint-space RRT needs many samples to find
+the way out. When both ends have an exit (the configuration backed off along the approach axis)
+and the straight segments to them are free, RRTConnect plans between the exits instead, in the
+open space in front of the vine, and the path goes start -> exit ... exit -> goal.
 
 Seeding: OMPL's random generator is global to the process and can only be seeded before its first
 use, so `random_seed` takes effect for the first planner of a process (`ompl.util.RNG.setSeed`);
@@ -90,12 +95,19 @@ class TransitPlanner:
         return self.checker.path_contact(dense, zone) is None
 
     def plan(
-        self, q_start: np.ndarray, q_goal: np.ndarray, *, via: Sequence[np.ndarray] = ()
+        self,
+        q_start: np.ndarray,
+        q_goal: np.ndarray,
+        *,
+        via: Sequence[np.ndarray] = (),
+        exits: tuple[np.ndarray | None, np.ndarray | None] = (None, None),
     ) -> TransitPath:
         """A collision-free path from `q_start` to `q_goal` (both must be free).
 
         `via`: middle vertices tried in order before RRTConnect, each a configuration, shape
         (nq,), or a sequence of them, shape (m, nq) (the path then has m + 1 straight segments).
+        `exits`: the exit configurations of the start and the goal (or None), shape (nq,), where
+        RRTConnect starts and ends when the straight segments to them are free.
         """
         straight = np.vstack((q_start, q_goal))
         if self.is_free(straight):
@@ -107,9 +119,11 @@ class TransitPlanner:
             through = np.vstack((q_start, middle, q_goal))
             if self.is_free(through):
                 return TransitPath("via", through)
+        lead_in, lead_out = self._exit_segments(q_start, q_goal, exits)
         reason = "no RRTConnect attempt"
         for _ in range(self.attempts):
-            path = self._rrt(q_start, q_goal)
+            found = self._rrt(lead_in[-1], lead_out[0])
+            path = None if found is None else np.vstack((lead_in[:-1], found, lead_out[1:]))
             if path is None:
                 reason = f"RRTConnect found no path in {self.time_budget:.2f} s"
             elif not self.is_free(path):
@@ -118,6 +132,21 @@ class TransitPlanner:
                 return TransitPath("rrt", path)
             logger.debug("transit attempt failed: %s", reason)
         return TransitPath("none", np.zeros((0, len(q_start))), reason)
+
+    def _exit_segments(
+        self,
+        q_start: np.ndarray,
+        q_goal: np.ndarray,
+        exits: tuple[np.ndarray | None, np.ndarray | None],
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(start [-> exit], [exit ->] goal): each end's free straight way out, if it has one."""
+        ends = []
+        for q, q_exit, outward in ((q_start, exits[0], True), (q_goal, exits[1], False)):
+            if q_exit is None or not self.is_free(np.vstack((q, q_exit))):
+                ends.append(np.atleast_2d(q))
+            else:
+                ends.append(np.vstack((q, q_exit) if outward else (q_exit, q)))
+        return ends[0], ends[1]
 
     def _rrt(self, q_start: np.ndarray, q_goal: np.ndarray) -> np.ndarray | None:
         robot = self.checker.robot
@@ -152,8 +181,10 @@ class TransitPlanner:
         solved = setup.solve(self.time_budget)
         if not solved or not setup.haveExactSolutionPath():
             return None
-        setup.simplifySolution(self.simplify_time)
         result = setup.getSolutionPath()
+        # Stopped at the time budget (SimpleSetup.simplifySolution always finishes one whole
+        # round, which takes seconds on long paths with this checker).
+        og.PathSimplifier(information).simplify(result, self.simplify_time, False)
         states = [result.getState(k) for k in range(result.getStateCount())]
         path = np.array([[state[i] for i in range(n)] for state in states])
         logger.debug("RRTConnect: %d waypoints after simplification", len(path))

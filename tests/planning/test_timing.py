@@ -42,6 +42,23 @@ def test_tcp_speed_cap_slows_the_path(ur5: Robot) -> None:
     assert capped.duration >= 0.12 / 0.05
 
 
+def test_tcp_speed_cap_is_a_cruise_speed_not_a_uniform_slow_down(ur5: Robot) -> None:
+    # A long line at a low cap: toppra cruises at the cap, so the line takes little more than
+    # length / cap (a profile slowed down uniformly until its peak meets the cap would take
+    # about twice that: it accelerates all the way to the middle).
+    limits = Limits.of(ur5.limits)
+    waypoints = ur5.q_home + np.linspace(0, 1, 41)[:, None] * np.array([0.4, 0.2, 0, 0, 0, 0])
+    distance = np.linspace(0, 0.4, 41)
+    capped = time_path(
+        waypoints, limits, dt=0.008, margin=0.95, tcp_distance=distance, tcp_speed=0.05
+    )
+    assert 0.4 / 0.05 <= capped.duration <= 1.15 * 0.4 / 0.05
+    t = np.arange(0.0, capped.duration, 0.004)
+    # The TCP distance is joint 1's travel (0.4 m over 0.4 rad): its speed is the TCP's.
+    tcp_speed = np.abs(np.gradient(capped.evaluate(t)[0][:, 0], t))
+    assert np.max(tcp_speed) <= 0.05 * 1.01
+
+
 def test_ruckig_segments_join_with_continuous_velocity(ur5: Robot) -> None:
     limits = Limits.of(ur5.limits)
     dt = 0.008

@@ -48,3 +48,38 @@ def test_a_free_via_configuration_is_used_before_rrt(ur5: Robot) -> None:
     assert path.method == "via" and np.allclose(path.waypoints[1], lifted)
     dense = densify(path.waypoints, max_step=np.radians(0.25))
     assert not any(checker.in_collision(q) for q in dense)
+
+
+def test_rrt_runs_between_the_exits_when_their_ways_out_are_free(ur5: Robot) -> None:
+    q_a = ur5.q_home.copy()
+    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
+    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
+    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
+    checker = CollisionChecker(ur5, VineObstacles((wall,)))
+    planner = TransitPlanner(
+        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
+    )
+    exit_a = q_a + np.array([0.0, -0.5, 0, 0, 0, 0])
+    exit_b = q_b + np.array([0.0, -0.5, 0, 0, 0, 0])
+    path = planner.plan(q_a, q_b, exits=(exit_a, exit_b))
+    assert path.success and path.method == "rrt"
+    assert np.allclose(path.waypoints[1], exit_a) and np.allclose(path.waypoints[-2], exit_b)
+    dense = densify(path.waypoints, max_step=np.radians(0.25))
+    assert not any(checker.in_collision(q) for q in dense)
+
+
+def test_an_exit_whose_way_out_collides_is_not_used(ur5: Robot) -> None:
+    q_a = ur5.q_home.copy()
+    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
+    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
+    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
+    checker = CollisionChecker(ur5, VineObstacles((wall,)))
+    planner = TransitPlanner(
+        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
+    )
+    through_block = ur5.q_home + np.array([1.0, 0, 0, 0, 0, 0])
+    path = planner.plan(q_a, q_b, exits=(through_block, None))
+    assert path.success and path.method == "rrt"
+    assert not any(np.allclose(w, through_block) for w in path.waypoints)
+    dense = densify(path.waypoints, max_step=np.radians(0.25))
+    assert not any(checker.in_collision(q) for q in dense)

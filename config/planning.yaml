@@ -10,6 +10,7 @@ planning:
     max_joint_step: 0.2          # [rad] larger joint change between waypoints = branch jump
     roll_flip: true              # a roll-symmetric shear may cut turned by pi
     approach_cone_deg: 10.0      # [deg] approach-axis tolerance (blade squareness)
+    approach_swing_deg: [25.0, 50.0]  # [deg] approach turned about the cane axis (+-), tried in turn when none fits
     branches: 2                  # IK branches per roll variant
     max_candidates: 4            # candidates kept per cut
     ik_time_budget: 0.01         # [s] branch search per roll variant

@@ -2,7 +2,12 @@
 
 For a target, each roll variant of the cut pose (the pose itself and, on a roll-symmetric shear,
 the pose turned by pi about the approach axis) is solved for distinct IK branches
-(`QPInverseKinematics.solve_branches`, approach within the cone). For each branch the realised cut
+(`QPInverseKinematics.solve_branches`, approach within the cone). When none of them gives a
+candidate (often the shear's body meets a neighbouring cane, or the approach line does), the
+approach is swung about the cane axis (the cut frame's y) by +-each `approach_swing_deg` in turn,
+until a swing gives a candidate: the blade plane stays square to the cane and the cut point stays
+put; only the side the shear comes from changes. A target out of reach (no IK solution at all for
+the requested approach) is not swung. For each branch the realised cut
 pose (its forward kinematics) defines the approach line: the TCP is tracked by differential IK from
 the cut back to the pre-cut pose `standoff` metres back along the realised approach axis; the
 approach is that path reversed and the retreat is the path itself. A candidate is kept when the cut,
@@ -41,8 +46,9 @@ class CutCandidate:
         approach_path: configurations from the pre-cut to the cut, shape (K, nq).
         approach_distance: TCP distance [m] from the pre-cut along the approach, shape (K,).
         roll_flipped: the cut is made with the shear turned by pi about its approach axis.
-        approach_tilt: angle [rad] between the realised and the requested approach axes.
+        approach_tilt: angle [rad] between the realised and the (swung) requested approach axes.
         branch: index of the IK branch within its roll variant.
+        approach_swing: rotation [rad] of the approach about the cane axis from the target's.
 
     """
 
@@ -55,6 +61,7 @@ class CutCandidate:
     roll_flipped: bool
     approach_tilt: float
     branch: int
+    approach_swing: float = 0.0
 
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready summary (no dense path)."""
@@ -65,6 +72,7 @@ class CutCandidate:
             "roll_flipped": self.roll_flipped,
             "approach_tilt_deg": float(np.degrees(self.approach_tilt)),
             "branch": self.branch,
+            "approach_swing_deg": float(np.degrees(self.approach_swing)),
             "T_base_cut": [[float(v) for v in row] for row in self.T_base_cut.homogeneous],
         }
 
@@ -139,22 +147,52 @@ class CandidateGenerator:
         )
         rejections: Counter[str] = Counter()
         candidates: list[CutCandidate] = []
-        for flipped, T_variant in self._variants(target.T_base_cut):
+        for swings in self._swing_levels():
+            for swing in swings:
+                T_swung = target.T_base_cut * pin.SE3(pin.utils.rotate("y", swing), np.zeros(3))
+                candidates += self._solve(target, zone, T_swung, swing, q_seed, rejections)
+            if candidates or set(rejections) == {"no IK solution"}:
+                break  # found, or out of reach (a swing does not bring the cut closer)
+        candidates.sort(key=lambda c: float(np.linalg.norm(c.q_precut - q_seed)))
+        kept = candidates[: self.settings.max_candidates]
+        logger.debug("%s: %d candidates, rejected %s", target.id, len(kept), dict(rejections))
+        return TargetCandidates(target, zone, kept, dict(rejections))
+
+    def _swing_levels(self) -> list[tuple[float, ...]]:
+        """Swing angles [rad] by level: the requested approach, then +-each setting in turn."""
+        levels: list[tuple[float, ...]] = [(0.0,)]
+        for degrees in self.settings.approach_swing_deg:
+            angle = float(np.radians(abs(degrees)))
+            if angle > 0.0:
+                levels.append((angle, -angle))
+        return levels
+
+    def _solve(
+        self,
+        target: CutTarget,
+        zone: ExceptionZone,
+        T_base_cut: pin.SE3,
+        swing: float,
+        q_seed: np.ndarray,
+        rejections: Counter[str],
+    ) -> list[CutCandidate]:
+        """The checked candidates of one approach direction (roll variants x IK branches)."""
+        found = []
+        for flipped, T_variant in self._variants(T_base_cut):
             branches = self._branch_ik.solve_branches(
                 T_variant, q_seed, n_solutions=self.settings.branches
             )
             if not branches.solutions:
                 rejections["no IK solution"] += 1
             for index, solution in enumerate(branches.solutions):
-                candidate, reason = self._candidate(target, zone, solution.q, flipped, index)
+                candidate, reason = self._candidate(
+                    target, zone, solution.q, flipped, index, T_variant, swing
+                )
                 if candidate is None:
                     rejections[reason] += 1
                     continue
-                candidates.append(candidate)
-        candidates.sort(key=lambda c: float(np.linalg.norm(c.q_precut - q_seed)))
-        kept = candidates[: self.settings.max_candidates]
-        logger.debug("%s: %d candidates, rejected %s", target.id, len(kept), dict(rejections))
-        return TargetCandidates(target, zone, kept, dict(rejections))
+                found.append(candidate)
+        return found
 
     def _variants(self, T_base_cut: pin.SE3) -> list[tuple[bool, pin.SE3]]:
         variants = [(False, T_base_cut)]
@@ -170,6 +208,8 @@ class CandidateGenerator:
         q_cut: np.ndarray,
         flipped: bool,
         branch: int,
+        T_requested: pin.SE3,
+        swing: float,
     ) -> tuple[CutCandidate | None, str]:
         s = self.settings
         T_real = self.robot.tcp_pose(q_cut)
@@ -193,7 +233,8 @@ class CandidateGenerator:
         hit = self.checker.path_contact(dense, zone)
         if hit is not None:
             return None, f"collision on the approach ({hit[1]})"
-        tilt = float(np.arccos(np.clip(T_real.rotation[:, 2] @ target.approach_base, -1.0, 1.0)))
+        z_requested = T_requested.rotation[:, 2]
+        tilt = float(np.arccos(np.clip(T_real.rotation[:, 2] @ z_requested, -1.0, 1.0)))
         candidate = CutCandidate(
             target_id=target.id,
             T_base_cut=T_real,
@@ -204,5 +245,6 @@ class CandidateGenerator:
             roll_flipped=flipped,
             approach_tilt=tilt,
             branch=branch,
+            approach_swing=swing,
         )
         return candidate, ""

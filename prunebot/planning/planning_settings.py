@@ -28,6 +28,13 @@ class CandidateSettings(Settings):
     approach_cone_deg: float = Field(
         default=10.0, ge=0, lt=90, description="Approach-axis tolerance (squareness) [deg]."
     )
+    approach_swing_deg: tuple[float, ...] = Field(
+        default=(25.0, 50.0),
+        description=(
+            "Approach directions turned about the cane axis by +-each angle [deg], tried in turn"
+            " when the requested approach gives no candidate (the blade stays square)."
+        ),
+    )
     branches: int = Field(default=2, ge=1, description="IK branches per roll variant.")
     max_candidates: int = Field(default=4, ge=1, description="Candidates kept per cut.")
     ik_time_budget: float = Field(default=0.01, gt=0, description="Per branch search [s].")

@@ -79,7 +79,7 @@ def tilt_within_cone(R_target: np.ndarray, R_current: np.ndarray, half_angle: fl
     """
     z_target = R_target[:, 2]
     z_current = R_current[:, 2]
-    axis = np.cross(z_target, z_current)
+    axis = _cross(z_target, z_current)
     sine = float(np.linalg.norm(axis))
     cosine = float(z_target @ z_current)
     angle = float(np.arctan2(sine, cosine))
@@ -90,3 +90,10 @@ def tilt_within_cone(R_target: np.ndarray, R_current: np.ndarray, half_angle: fl
         axis, sine = R_target[:, 0], 1.0
     tilt = min(angle, half_angle)
     return np.asarray(pin.AngleAxis(tilt, axis / sine).matrix() @ R_target)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The cross product of two 3-vectors (np.cross costs ten times more; this runs per IK step)."""
+    return np.array(
+        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+    )

@@ -1,0 +1,74 @@
+import numpy as np
+import pytest
+
+from prunebot.cut_frame import cut_pose
+from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.cut_candidates import CandidateGenerator
+from prunebot.planning.cut_target import CutTarget
+from prunebot.planning.planning_settings import CandidateSettings
+from prunebot.planning.robot import Robot
+from prunebot.planning.vine_obstacles import VineObstacles, capsule_pieces
+
+CUT_POINT = np.array([0.65, 0.0, 0.4])
+APPROACH = np.array([1.0, 0.0, 0.0])
+CANE_AXIS = np.array([0.0, 0.0, 1.0])
+
+
+def _generator(
+    ur5: Robot, obstacles: VineObstacles, swings: tuple[float, ...]
+) -> CandidateGenerator:
+    checker = CollisionChecker(ur5, obstacles)
+    settings = CandidateSettings(approach_swing_deg=swings)
+    return CandidateGenerator(
+        ur5, checker, settings, exception_radius=0.04, check_step=np.radians(1.0)
+    )
+
+
+def _neighbour_behind_the_cut() -> VineObstacles:
+    """A cane parallel to the target, 10 cm behind the cut along the approach: the shear's body
+    meets it when the shear comes straight along the approach."""
+    behind = CUT_POINT - 0.10 * APPROACH
+    pieces = capsule_pieces(
+        behind - 0.05 * CANE_AXIS,
+        behind + 0.05 * CANE_AXIS,
+        radius=0.01,
+        max_length=0.02,
+        name="vine/neighbour",
+        exemptible=True,
+        cane_id="neighbour",
+    )
+    return VineObstacles(tuple(pieces))
+
+
+def test_a_blocked_approach_is_swung_about_the_cane_axis(ur5: Robot) -> None:
+    target = CutTarget("cut", cut_pose(CUT_POINT, APPROACH, CANE_AXIS), cane_id="target")
+    obstacles = _neighbour_behind_the_cut()
+    blocked = _generator(ur5, obstacles, ()).for_target(target, ur5.q_home)
+    assert not blocked.candidates
+    assert blocked.reason is not None and "collision at the cut" in blocked.reason
+    found = _generator(ur5, obstacles, (25.0, 50.0)).for_target(target, ur5.q_home)
+    assert found.candidates
+    for candidate in found.candidates:
+        # The first swing that clears the neighbour is used: 25 deg moves the body 4 cm aside.
+        assert abs(np.degrees(candidate.approach_swing)) == pytest.approx(25.0)
+        T = candidate.T_base_cut
+        assert np.allclose(T.translation, CUT_POINT, atol=1e-4)
+        # The blade stays square to the cane: the cane axis is the blade-plane normal (+-y).
+        assert abs(T.rotation[:, 1] @ CANE_AXIS) > np.cos(np.radians(10.0))
+        swung = np.degrees(np.arccos(np.clip(T.rotation[:, 2] @ APPROACH, -1.0, 1.0)))
+        assert 15.0 <= swung <= 35.0
+
+
+def test_a_free_approach_is_not_swung(ur5: Robot) -> None:
+    target = CutTarget("cut", cut_pose(CUT_POINT, APPROACH, CANE_AXIS), cane_id="target")
+    found = _generator(ur5, VineObstacles(()), (25.0, 50.0)).for_target(target, ur5.q_home)
+    assert found.candidates
+    assert all(c.approach_swing == 0.0 for c in found.candidates)
+
+
+def test_an_out_of_reach_cut_is_not_swung(ur5: Robot) -> None:
+    far = cut_pose(np.array([2.0, 0.0, 0.3]), APPROACH, CANE_AXIS)
+    found = _generator(ur5, VineObstacles(()), (25.0, 50.0)).for_target(
+        CutTarget("far", far, cane_id="target"), ur5.q_home
+    )
+    assert not found.candidates and found.rejections == {"no IK solution": 2}

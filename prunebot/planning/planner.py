@@ -36,7 +36,15 @@ from prunebot.planning.ordering import (
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.robot import Robot
 from prunebot.planning.safety_gate import GateReport, check_trajectory
-from prunebot.planning.timing import Hold, Limits, rest_to_rest, time_path, transit_duration
+from prunebot.planning.timing import (
+    Hold,
+    Limits,
+    TimedSegment,
+    rest_to_rest,
+    through_waypoints,
+    time_path,
+    transit_duration,
+)
 from prunebot.planning.trajectory import JointTrajectory, PlannedSegment, assemble
 from prunebot.planning.transit import TransitPath, TransitPlanner
 from prunebot.planning.vine_obstacles import VineObstacles
@@ -392,44 +400,53 @@ def _transit_pieces(
     """Timed segments of a transit.
 
     A straight transit is timed rest to rest (phase-synchronised ruckig). A polyline (via
-    configurations or RRT) is timed both edge by edge from rest to rest and as one smooth toppra
-    path through the resampled polyline, which blends through the corners without stopping; the
-    faster is used, the smooth one only when it is free at every controller sample (it leaves the
-    checked polyline near the corners).
+    configurations or RRT) is timed three ways: edge by edge from rest to rest (the checked
+    polyline itself), blended through its vertices by ruckig without stopping, and as one smooth
+    toppra path through the resampled polyline. The blended and smooth motions leave the checked
+    polyline near the corners, so they count only when free at every controller sample; the
+    fastest is used.
     """
+    limits, dt = context.limits, context.dt
     if transit.method == "straight":
         a, b = transit.waypoints
-        return [
-            PlannedSegment(
-                "transit", rest_to_rest(a, b, context.limits, dt=context.dt), cut_id, "ruckig"
-            )
-        ]
+        return [PlannedSegment("transit", rest_to_rest(a, b, limits, dt=dt), cut_id, "ruckig")]
+    method = transit.method
+    options: list[tuple[float, list[PlannedSegment]]] = []
+    edges = [rest_to_rest(a, b, limits, dt=dt) for a, b in itertools.pairwise(transit.waypoints)]
+    options.append((_total(edges), _labelled(edges, cut_id, f"ruckig+{method}")))
+    blended = through_waypoints(transit.waypoints, limits, dt=dt)
+    if _total(blended) < options[0][0] and _free_at_samples(context, blended):
+        options.append((_total(blended), _labelled(blended, cut_id, f"ruckig-blend+{method}")))
     t = context.settings.transit
-    dense = _resample_polyline(transit.waypoints, step=t.spline_waypoint_step)
-    timed = time_path(
-        dense,
-        context.limits,
-        dt=context.dt,
+    smooth = time_path(
+        _resample_polyline(transit.waypoints, step=t.spline_waypoint_step),
+        limits,
+        dt=dt,
         margin=context.settings.timing.path_limit_margin,
         gridpoints=context.settings.timing.toppra_gridpoints,
     )
-    edges = [
-        PlannedSegment(
-            "transit",
-            rest_to_rest(a, b, context.limits, dt=context.dt),
-            cut_id,
-            f"ruckig+{transit.method}",
-        )
-        for a, b in itertools.pairwise(transit.waypoints)
-    ]
-    if timed.duration >= sum(edge.timed.duration for edge in edges):
-        return edges
-    samples = max(2, int(np.ceil(timed.duration / context.dt)) + 1)
-    probe = timed.evaluate(np.linspace(0.0, timed.duration, samples))[0]
-    if not context.transit.is_free(probe):
-        logger.debug("smoothed %s path collides: edges timed rest to rest", transit.method)
-        return edges
-    return [PlannedSegment("transit", timed, cut_id, f"toppra+{transit.method}")]
+    if smooth.duration < min(o[0] for o in options) and _free_at_samples(context, [smooth]):
+        options.append((smooth.duration, _labelled([smooth], cut_id, f"toppra+{method}")))
+    return min(options, key=lambda option: option[0])[1]
+
+
+def _total(segments: Sequence[TimedSegment]) -> float:
+    return float(sum(segment.duration for segment in segments))
+
+
+def _labelled(
+    segments: Sequence[TimedSegment], cut_id: str | None, method: str
+) -> list[PlannedSegment]:
+    return [PlannedSegment("transit", segment, cut_id, method) for segment in segments]
+
+
+def _free_at_samples(context: _Context, segments: Sequence[TimedSegment]) -> bool:
+    """Whether timed segments are collision-free at every controller sample (and between)."""
+    probes = []
+    for segment in segments:
+        samples = max(2, int(np.ceil(segment.duration / context.dt)) + 1)
+        probes.append(segment.evaluate(np.linspace(0.0, segment.duration, samples))[0])
+    return context.transit.is_free(np.vstack(probes))
 
 
 def _resample_polyline(waypoints: np.ndarray, *, step: float) -> np.ndarray:

@@ -3,6 +3,8 @@
 - `rest_to_rest`: ruckig, state to state (never `intermediate_positions`: the PyPI build then calls
   a cloud service), jerk-limited, phase-synchronised so that the path is the straight joint-space
   segment the transit planner checked; durations are whole multiples of the controller period.
+- `through_waypoints`: ruckig state to state through a polyline's vertices without stopping at
+  them (velocities chosen per corner), for via and RRT transits.
 - `time_path`: toppra for a multi-waypoint path (approach/retreat lines, RRT paths). Waypoints are
   de-duplicated and parameterised by cumulative joint distance; toppra (joint velocity and
   acceleration constraints at `margin` x the limits, joint velocities tightened where the TCP
@@ -175,19 +177,77 @@ def rest_to_rest(
     q_start: np.ndarray, q_goal: np.ndarray, limits: Limits, *, dt: float
 ) -> RuckigSegment:
     """A jerk-limited straight joint motion from rest to rest (ruckig, phase synchronisation)."""
+    zero = np.zeros(len(q_start))
+    return _state_to_state(q_start, zero, q_goal, zero, limits, dt=dt, straight=True)
+
+
+def through_waypoints(
+    waypoints: np.ndarray, limits: Limits, *, dt: float, speed_fraction: float = 0.5
+) -> list[RuckigSegment]:
+    """Ruckig segments from rest through every waypoint (K, nq) to rest, without stopping.
+
+    Each interior waypoint is passed with a velocity along the bisector of its two edges, scaled
+    by how straight the corner is (zero at a right angle or sharper), to at most `speed_fraction`
+    of each joint's velocity limit, and no faster than the shorter edge lets the joints stop
+    (v^2 <= a d). Velocity and acceleration are continuous at every waypoint (zero acceleration
+    there). Between waypoints ruckig's time-synchronised motion leaves the straight edge: the
+    caller must check the samples for collisions.
+    """
+    points = np.asarray(waypoints, dtype=float)
+    velocities = [np.zeros(points.shape[1])]
+    for before, here, after in zip(points[:-2], points[1:-1], points[2:], strict=True):
+        velocities.append(_pass_velocity(here - before, after - here, limits, speed_fraction))
+    velocities.append(np.zeros(points.shape[1]))
+    ends = zip(points[:-1], velocities[:-1], points[1:], velocities[1:], strict=True)
+    return [_state_to_state(a, va, b, vb, limits, dt=dt, straight=False) for a, va, b, vb in ends]
+
+
+def _pass_velocity(
+    d_in: np.ndarray, d_out: np.ndarray, limits: Limits, speed_fraction: float
+) -> np.ndarray:
+    """The velocity [rad/s] (nq,) a blended motion passes a corner with (see through_waypoints)."""
+    n_in, n_out = float(np.linalg.norm(d_in)), float(np.linalg.norm(d_out))
+    if n_in < 1e-9 or n_out < 1e-9:
+        return np.zeros_like(d_in)
+    u_in, u_out = d_in / n_in, d_out / n_out
+    straightness = float(u_in @ u_out)
+    if straightness <= 0.0:
+        return np.zeros_like(d_in)
+    direction = (u_in + u_out) / float(np.linalg.norm(u_in + u_out))
+    with np.errstate(divide="ignore"):
+        by_limit = np.where(
+            np.abs(direction) > 1e-12, speed_fraction * limits.velocity / np.abs(direction), np.inf
+        )
+    by_stop = math.sqrt(float(np.min(limits.acceleration)) * min(n_in, n_out))
+    return direction * straightness * min(float(np.min(by_limit)), by_stop)
+
+
+def _state_to_state(
+    q_start: np.ndarray,
+    v_start: np.ndarray,
+    q_goal: np.ndarray,
+    v_goal: np.ndarray,
+    limits: Limits,
+    *,
+    dt: float,
+    straight: bool,
+) -> RuckigSegment:
+    """Ruckig from (q, v, a = 0) to (q, v, a = 0); `straight`: phase synchronised (a line)."""
     n = len(q_start)
     otg = ruckig.Ruckig(n, dt)
     parameters = ruckig.InputParameter(n)
     parameters.current_position = [float(v) for v in q_start]
     parameters.target_position = [float(v) for v in q_goal]
-    parameters.current_velocity = [0.0] * n
+    parameters.current_velocity = [float(v) for v in v_start]
     parameters.current_acceleration = [0.0] * n
-    parameters.target_velocity = [0.0] * n
+    parameters.target_velocity = [float(v) for v in v_goal]
     parameters.target_acceleration = [0.0] * n
     parameters.max_velocity = [float(v) for v in limits.velocity]
     parameters.max_acceleration = [float(v) for v in limits.acceleration]
     parameters.max_jerk = [float(v) for v in limits.jerk]
-    parameters.synchronization = ruckig.Synchronization.Phase
+    parameters.synchronization = (
+        ruckig.Synchronization.Phase if straight else ruckig.Synchronization.Time
+    )
     parameters.duration_discretization = ruckig.DurationDiscretization.Discrete
     trajectory = ruckig.Trajectory(n)
     result = otg.calculate(parameters, trajectory)

@@ -1,7 +1,9 @@
+import itertools
+
 import numpy as np
 
 from prunebot.planning.robot import Robot
-from prunebot.planning.timing import Limits, rest_to_rest, time_path
+from prunebot.planning.timing import Limits, rest_to_rest, through_waypoints, time_path
 
 
 def _check(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, dt: float, limits: Limits) -> None:
@@ -73,3 +75,35 @@ def test_ruckig_segments_join_with_continuous_velocity(ur5: Robot) -> None:
     q, qd, qdd = (np.vstack((x[:-1], y)) for x, y in ((q1, q2), (qd1, qd2), (qdd1, qdd2)))
     _check(q, qd, qdd, dt, limits)
     assert np.max(np.abs(np.diff(qd, axis=0))) <= np.max(limits.acceleration) * dt * (1 + 1e-6)
+
+
+def test_blended_segments_pass_every_waypoint_without_stopping(ur5: Robot) -> None:
+    limits = Limits.of(ur5.limits)
+    dt = 0.008
+    # A gently bending polyline: the blend keeps moving through its corners.
+    steps = np.array([[0.5, 0.2, 0, 0, 0, 0], [0.5, -0.1, 0.2, 0, 0, 0], [0.4, 0, 0, 0.3, 0, 0]])
+    waypoints = ur5.q_home + np.vstack((np.zeros(6), np.cumsum(steps, axis=0)))
+    blended = through_waypoints(waypoints, limits, dt=dt)
+    rests = [rest_to_rest(a, b, limits, dt=dt) for a, b in itertools.pairwise(waypoints)]
+    assert sum(s.duration for s in blended) < 0.85 * sum(s.duration for s in rests)
+    parts = []
+    for k, segment in enumerate(blended):
+        assert abs(segment.duration / dt - round(segment.duration / dt)) < 1e-9
+        t = np.arange(0, segment.duration + dt / 2, dt)
+        q, qd, qdd = segment.evaluate(t)
+        assert np.allclose(q[0], waypoints[k]) and np.allclose(q[-1], waypoints[k + 1])
+        if k > 0:
+            assert np.linalg.norm(qd[0]) > 0.1  # passes the corner moving
+        parts.append((q, qd, qdd) if k == len(blended) - 1 else (q[:-1], qd[:-1], qdd[:-1]))
+    q, qd, qdd = (np.vstack([p[i] for p in parts]) for i in range(3))
+    assert np.allclose(qd[[0, -1]], 0.0) and np.allclose(qdd[[0, -1]], 0.0, atol=1e-9)
+    _check(q, qd, qdd, dt, limits)
+
+
+def test_a_sharp_corner_is_passed_at_rest(ur5: Robot) -> None:
+    limits = Limits.of(ur5.limits)
+    there = ur5.q_home + np.array([0.5, 0, 0, 0, 0, 0])
+    back = ur5.q_home + np.array([0.1, 0.05, 0, 0, 0, 0])
+    first, _ = through_waypoints(np.vstack((ur5.q_home, there, back)), limits, dt=0.008)
+    _, qd, _ = first.evaluate(np.array([first.duration]))
+    assert np.allclose(qd, 0.0)

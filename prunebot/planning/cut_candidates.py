@@ -4,7 +4,7 @@ For a target, each roll variant of the cut pose (the pose itself and, on a roll-
 the pose turned by pi about the approach axis) is solved for distinct IK branches
 (`QPInverseKinematics.solve_branches`, approach within the cone). When none of them gives a
 candidate (often the shear's body meets a neighbouring cane, or the approach line does), the
-approach is swung about the cane axis (the cut frame's y) by +-each `approach_swing_deg` in turn,
+approach is swung about the cane axis (the measured cane direction) by +-each `approach_swing_deg`,
 until a swing gives a candidate: the blade plane stays square to the cane and the cut point stays
 put; only the side the shear comes from changes. A target out of reach (no IK solution at all for
 the requested approach) is not swung. For each branch the realised cut
@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from prunebot.cut_frame import cut_pose
 from prunebot.planning.cartesian_path import densify, track_line
 from prunebot.planning.collision_world import CollisionChecker, ExceptionZone
 from prunebot.planning.cut_target import CutTarget
@@ -149,7 +150,7 @@ class CandidateGenerator:
         candidates: list[CutCandidate] = []
         for swings in self._swing_levels():
             for swing in swings:
-                T_swung = target.T_base_cut * pin.SE3(pin.utils.rotate("y", swing), np.zeros(3))
+                T_swung = _swung(target, swing)
                 candidates += self._solve(target, zone, T_swung, swing, q_seed, rejections)
             if candidates or set(rejections) == {"no IK solution"}:
                 break  # found, or out of reach (a swing does not bring the cut closer)
@@ -248,3 +249,17 @@ class CandidateGenerator:
             approach_swing=swing,
         )
         return candidate, ""
+
+
+def _swung(target: CutTarget, swing: float) -> pin.SE3:
+    """The target's cut pose with the approach turned by `swing` [rad] about the cane axis.
+
+    Turning about the measured cane direction (not the pose's y, which is only its part normal
+    to the approach) keeps the angle between cane and approach, so the blade is as square to the
+    cane as before and the cane still lies along the blade-plane normal.
+    """
+    if swing == 0.0:
+        return target.T_base_cut
+    axis = target.cane_axis_base
+    approach = pin.AngleAxis(swing, axis).matrix() @ target.approach_base
+    return cut_pose(target.p_base_cut, approach, axis)

@@ -48,6 +48,8 @@ class CutTarget:
             lineage branches off, when known.
         cane_radius: cane radius at the cut [m].
         pixel: (x, y) image pixel of the pruning point, when known.
+        cane_tangent_base: the measured cane direction at the cut, shape (3,), when known (the
+            pose's y axis is its part normal to the approach).
 
     """
 
@@ -59,6 +61,7 @@ class CutTarget:
     branch_positions: dict[str, float] = field(default_factory=dict)
     cane_radius: float = DEFAULT_CANE_RADIUS
     pixel: tuple[float, float] | None = None
+    cane_tangent_base: np.ndarray | None = None
 
     @property
     def p_base_cut(self) -> np.ndarray:
@@ -69,6 +72,14 @@ class CutTarget:
     def approach_base(self) -> np.ndarray:
         """The approach direction (TCP +z) in the base frame, unit, shape (3,)."""
         return np.array(self.T_base_cut.rotation[:, 2])
+
+    @property
+    def cane_axis_base(self) -> np.ndarray:
+        """The cane direction at the cut, unit, shape (3,): measured, else the pose's y axis."""
+        if self.cane_tangent_base is None:
+            return np.array(self.T_base_cut.rotation[:, 1])
+        tangent = np.asarray(self.cane_tangent_base, dtype=float)
+        return np.asarray(tangent / float(np.linalg.norm(tangent)))
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready record in the targets.json format."""
@@ -81,6 +92,11 @@ class CutTarget:
             "branch_positions": dict(self.branch_positions),
             "cane_radius": self.cane_radius,
             "pixel": list(self.pixel) if self.pixel is not None else None,
+            "cane_tangent": (
+                [float(v) for v in self.cane_tangent_base]
+                if self.cane_tangent_base is not None
+                else None
+            ),
         }
 
 
@@ -162,15 +178,26 @@ def _target_from_record(item: Any, *, where: str) -> CutTarget:
         branch_positions=dict(record.branch_positions),
         cane_radius=record.cane_radius,
         pixel=pixel,
+        cane_tangent_base=_tangent(record, where=where),
     )
+
+
+def _tangent(record: _TargetRecord, *, where: str) -> np.ndarray | None:
+    if record.cane_tangent is None:
+        return None
+    tangent = np.asarray(record.cane_tangent, dtype=float)
+    if tangent.shape != (3,) or not np.all(np.isfinite(tangent)) or not np.any(tangent):
+        raise TargetFileError(f"{where}: cane_tangent must be 3 finite numbers, not all zero")
+    return tangent
 
 
 def _pose(record: _TargetRecord, *, where: str) -> pin.SE3:
     vectors = (record.position, record.approach, record.cane_tangent)
     if record.T_base_cut is not None:
-        if any(v is not None for v in vectors):
+        if record.position is not None or record.approach is not None:
             raise TargetFileError(
-                f"{where}: give either T_base_cut or position/approach/cane_tangent, not both"
+                f"{where}: give either T_base_cut (and optionally cane_tangent) or "
+                "position/approach/cane_tangent, not both"
             )
         return pose_from_matrix(record.T_base_cut, where=where)
     if any(v is None for v in vectors):

@@ -203,6 +203,7 @@ class _Localiser:
             branch_positions=self.branch_positions(cane, ancestors),
             cane_radius=radius,
             pixel=(float(point.xy[0]), float(point.xy[1])),
+            cane_tangent_base=np.asarray(tangent_base, dtype=float),
         )
         return target, sample.depth_m, source
 

@@ -66,6 +66,7 @@ def synthetic_vine(
                     ancestor_ids=(),
                     position_on_cane=along,
                     cane_radius=cane_radius,
+                    cane_tangent_base=tip - base,
                 )
             )
     targets += _dominated_children(targets, canes, n_dominated, cane_radius)
@@ -120,6 +121,7 @@ def _dominated_children(
                 position_on_cane=0.6 * float(np.linalg.norm(end - start)),
                 branch_positions={parent.cane_id: branch_along},
                 cane_radius=cane_radius,
+                cane_tangent_base=end - start,
             )
         )
     return children

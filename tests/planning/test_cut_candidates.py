@@ -3,7 +3,7 @@ import pytest
 
 from prunebot.cut_frame import cut_pose
 from prunebot.planning.collision_world import CollisionChecker
-from prunebot.planning.cut_candidates import CandidateGenerator
+from prunebot.planning.cut_candidates import CandidateGenerator, _swung
 from prunebot.planning.cut_target import CutTarget
 from prunebot.planning.planning_settings import CandidateSettings
 from prunebot.planning.robot import Robot
@@ -72,3 +72,24 @@ def test_an_out_of_reach_cut_is_not_swung(ur5: Robot) -> None:
         CutTarget("far", far, cane_id="target"), ur5.q_home
     )
     assert not found.candidates and found.rejections == {"no IK solution": 2}
+
+
+def test_a_swing_keeps_the_blade_as_square_to_a_leaning_cane(ur5: Robot) -> None:
+    # A cane leaning 20 deg towards the robot: the pose's y is only its part normal to the
+    # approach. The swing turns about the cane itself, so no roll error appears.
+    leaning = np.array([-np.sin(np.radians(20.0)), 0.0, np.cos(np.radians(20.0))])
+    target = CutTarget(
+        "cut",
+        cut_pose(CUT_POINT, APPROACH, leaning),
+        cane_id="target",
+        cane_tangent_base=leaning,
+    )
+    found = _generator(ur5, _neighbour_behind_the_cut(), (25.0, 50.0)).for_target(
+        target, ur5.q_home
+    )
+    assert found.candidates
+    requested = _swung(target, found.candidates[0].approach_swing)
+    R = requested.rotation
+    # Cane vs approach as before (70 deg), and the cane in the y-z plane: no roll error.
+    assert np.degrees(np.arccos(leaning @ R[:, 2])) == pytest.approx(110.0, abs=1e-6)
+    assert abs(leaning @ R[:, 0]) < 1e-9

@@ -75,3 +75,16 @@ def test_bad_files(tmp_path: Path) -> None:
     broken.write_text("[{")
     with pytest.raises(TargetFileError, match="not valid JSON"):
         load_targets(broken)
+
+
+def test_a_pose_may_come_with_the_measured_cane_tangent() -> None:
+    pose = np.eye(4).tolist()
+    record = {"id": "a", "cane_id": "c", "T_base_cut": pose, "cane_tangent": [0, 2, 1]}
+    (target,) = targets_from_data([record])
+    assert np.allclose(target.cane_axis_base, np.array([0, 2, 1]) / np.sqrt(5))
+    (again,) = targets_from_data([target.to_dict()])
+    assert np.allclose(again.cane_axis_base, target.cane_axis_base)
+    (plain,) = targets_from_data([{"id": "b", "cane_id": "c", "T_base_cut": np.eye(4).tolist()}])
+    assert plain.cane_tangent_base is None and np.allclose(plain.cane_axis_base, [0, 1, 0])
+    with pytest.raises(TargetFileError, match="cane_tangent"):
+        targets_from_data([{**record, "cane_tangent": [0, 0, 0]}])

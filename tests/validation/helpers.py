@@ -99,6 +99,7 @@ def plan_scene(
             ),
             cane_id=str(c["cane_id"]),
             cane_radius=float(c["radius_m"]),
+            cane_tangent_base=np.asarray(c["tangent_base"]),
         )
         for c in cuts
     ]

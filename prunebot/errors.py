@@ -25,6 +25,14 @@ class DependencyError(PrunebotError):
     """A package prunebot needs is missing or unusable."""
 
 
+class MissingDependencyError(DependencyError):
+    """An optional package is not installed; the message names the extra that installs it."""
+
+
+class ClusterConnectionError(PrunebotError):
+    """A compute cluster (a Ray address) that cannot be reached or joined; names the address."""
+
+
 class NotFoundError(PrunebotError):
     """A name (frame, joint, robot, solver) that does not exist among those available."""
 
@@ -170,3 +178,11 @@ class RobotMismatchError(ValidationInputError):
 
 class MeasurementFileError(ValidationInputError):
     """A measured blade-angle CSV (roll tuning) that is malformed; names the row and column."""
+
+
+class CaseFolderError(ValidationInputError):
+    """A batch case folder that holds no case (no scene/ or plan/, nor subfolders with them)."""
+
+
+class SeedSpecError(InvalidInputError):
+    """A seed list (`0-9`, `0,3,5`) that cannot be read; the message names the bad part."""

@@ -258,10 +258,42 @@ def _sweep(
 
 
 def validate_batch_command(
-    cases: Annotated[list[Path], typer.Argument(help="Case folders, each with scene/ and plan/.")],
     out: Annotated[Path, typer.Option("--out", help="Output folder for the reports.")],
+    cases: Annotated[
+        list[Path] | None,
+        typer.Argument(help="Case folders (each with scene/ and plan/), or folders of them."),
+    ] = None,
+    seeds: Annotated[
+        str | None,
+        typer.Option(
+            "--seeds",
+            help="Also make a case per seed (0-9 or 0,3,5): simulated and planned as the demo.",
+        ),
+    ] = None,
+    robot: Annotated[
+        str, typer.Option("--robot", "-r", help="Robot of the seed cases (name or YAML).")
+    ] = "ur5",
+    demo_config: Annotated[
+        Path | None,
+        typer.Option("--demo-config", help="Demo settings of the seed cases (config/demo.yaml)."),
+    ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Make seed cases anew in a non-empty OUT/seed_N.")
+    ] = False,
+    backend: Annotated[
+        str, typer.Option("--backend", help="local (processes) or ray (Ray tasks).")
+    ] = "local",
+    address: Annotated[
+        str | None,
+        typer.Option(
+            "--address", help="Ray cluster HOST:PORT or auto (default: a local Ray instance)."
+        ),
+    ] = None,
     workers: Annotated[
-        int, typer.Option("--workers", "-j", help="Processes (default: the CPU count).", min=0)
+        int,
+        typer.Option(
+            "--workers", "-j", help="Processes or local Ray CPUs (default: the CPU count).", min=0
+        ),
     ] = 0,
     plan_name: Annotated[str, typer.Option("--plan-name", help="Plan folder in a case.")] = "plan",
     scene_name: Annotated[
@@ -271,12 +303,20 @@ def validate_batch_command(
     config: ConfigOption = None,
 ) -> None:
     """Validate many cases in parallel; summary table of pass rate, failure reasons, timings."""
-    from prunebot.validation.batch import summarise, validate_batch
+    from prunebot.validation.batch import BatchCase, find_cases, summarise, validate_batch
+    from prunebot.validation.seed_cases import parse_seeds, seed_cases
 
-    missing = [str(c) for c in cases if not c.is_dir()]
-    if missing:
-        raise InvalidInputError(f"case folders do not exist: {', '.join(missing)}")
-    _check_out(out, list(cases))
+    given = list(cases or [])
+    if not given and seeds is None:
+        raise InvalidInputError(
+            "nothing to validate: give case folders (or a folder of them) or --seeds (e.g. 0-9)"
+        )
+    seed_list = parse_seeds(seeds) if seeds is not None else []
+    folders = find_cases(given, plan_name=plan_name, scene_name=scene_name)
+    _check_out(out, [*given, *folders])
+    batch: list[BatchCase] = list(folders)
+    if seed_list:
+        batch += seed_cases(seed_list, robot=robot, demo_config=demo_config)
     settings = _settings(config)
     count = workers or os.cpu_count() or 1
     started = time.perf_counter()
@@ -288,9 +328,9 @@ def validate_batch_command(
         TimeElapsedColumn(),
         console=Console(stderr=True),
     ) as bar:
-        task = bar.add_task("cases", total=len(cases))
+        task = bar.add_task("cases", total=len(batch))
         results = validate_batch(
-            cases,
+            batch,
             plan_name=plan_name,
             scene_name=scene_name,
             settings=settings,
@@ -298,6 +338,9 @@ def validate_batch_command(
             workers=count,
             dynamic=dynamic,
             progress=lambda _s, done, _n: bar.update(task, completed=done),
+            backend=backend,
+            address=address,
+            force=force,
         )
     summary = summarise(results, total_wall_s=time.perf_counter() - started)
     table = Table("case", "status", "cuts ok", "time [s]", "first reason", title="cases")
@@ -318,11 +361,22 @@ def validate_batch_command(
     console.print(
         f"pass rate {100 * summary.pass_rate:.0f}% ({summary.passed}/{summary.cases}; "
         f"{summary.errors} input errors), cuts {summary.cuts_passed}/{summary.cuts}; "
-        f"{summary.total_wall_s:.1f} s on {count} workers (per case mean "
+        f"{summary.total_wall_s:.1f} s on {_where(backend, address, count)} (per case mean "
         f"{summary.mean_wall_s:.1f} s, max {summary.max_wall_s:.1f} s)"
     )
     out.mkdir(parents=True, exist_ok=True)
-    data = {"summary": asdict(summary), "cases": [asdict(r) for r in results]}
+    data = {
+        "summary": asdict(summary),
+        "backend": {"name": backend, "address": address, "workers": count},
+        "cases": [asdict(r) for r in results],
+    }
     (out / "batch_summary.json").write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     if summary.passed != summary.cases:
         raise typer.Exit(code=1)
+
+
+def _where(backend: str, address: str | None, workers: int) -> str:
+    """Where a batch ran, for its summary line."""
+    if address is not None:
+        return f"the Ray cluster at {address}"
+    return f"{workers} {'Ray CPUs' if backend == 'ray' else 'workers'}"

@@ -54,3 +54,27 @@ def blind_report(
 ) -> ValidationReport:
     with Validator(load_inputs(blind_plan_dir, scene_dir), settings) as validator:
         return validator.validate()
+
+
+@pytest.fixture(scope="session")
+def one_cut_plan_dir(scene_dir: Path, ur5: Robot, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The scene's first true cut alone: a short plan that validates in a second or two."""
+    return plan_scene(scene_dir, tmp_path_factory.mktemp("one_cut"), ur5, n_targets=1)
+
+
+@pytest.fixture(scope="session")
+def batch_cases_dir(
+    scene_dir: Path,
+    one_cut_plan_dir: Path,
+    blind_plan_dir: Path,
+    tmp_path_factory: pytest.TempPathFactory,
+) -> Path:
+    """A folder of three cases: `blind` (fails: contact), `broken` (no plan), `one_cut`."""
+    root = tmp_path_factory.mktemp("batch_cases")
+    for name, plan in (("blind", blind_plan_dir), ("broken", None), ("one_cut", one_cut_plan_dir)):
+        case = root / name
+        case.mkdir()
+        (case / "scene").symlink_to(scene_dir)
+        if plan is not None:
+            (case / "plan").symlink_to(plan)
+    return root

@@ -186,8 +186,9 @@ class CandidateGenerator:
             if not branches.solutions:
                 rejections["no IK solution"] += 1
             for index, solution in enumerate(branches.solutions):
+                q_cut = self.robot.nearest_equivalent(solution.q, q_seed)
                 candidate, reason = self._candidate(
-                    target, zone, solution.q, flipped, index, T_variant, swing
+                    target, zone, q_cut, flipped, index, T_variant, swing
                 )
                 if candidate is None:
                     rejections[reason] += 1

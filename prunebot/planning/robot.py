@@ -109,6 +109,15 @@ class Robot:
         self.T_flange_tcp = self.frame_pose(self.q_home, self.flange_frame_id).actInv(
             self.tcp_pose(self.q_home)
         )
+        self._revolute = np.array(
+            [
+                self.model.joints[self.model.getJointId(name)]
+                .shortname()
+                .startswith(("JointModelR", "JointModelRevolute"))
+                for name in self.joint_names
+            ],
+            dtype=bool,
+        )
 
     @classmethod
     def from_yaml(cls, path: Path) -> Robot:
@@ -130,6 +139,21 @@ class Robot:
         if not self.model.existFrame(name):
             raise FrameNotFoundError(name, _frame_names(self.model), where=f"robot {self.name}")
         return int(self.model.getFrameId(name))
+
+    def nearest_equivalent(self, q: np.ndarray, q_reference: np.ndarray) -> np.ndarray:
+        """`q` with revolute joints turned by whole turns (within limits) nearest `q_reference`.
+
+        The same pose with a shorter motion: a +-2 pi wrist reaches every angle two ways.
+        """
+        result = np.array(q, dtype=float)
+        turns = np.round((q_reference - result) / (2.0 * np.pi))
+        for i in np.flatnonzero(self._revolute & (turns != 0)):
+            for k in (turns[i], turns[i] - np.sign(turns[i])):
+                shifted = result[i] + 2.0 * np.pi * k
+                if k != 0 and self.limits.lower[i] <= shifted <= self.limits.upper[i]:
+                    result[i] = shifted
+                    break
+        return result
 
     def check_configuration(self, q: np.ndarray) -> np.ndarray:
         """`q` as a float array of shape (nq,), or InvalidInputError."""

@@ -216,3 +216,13 @@ def test_every_error_is_a_prunebot_error(tmp_path: Path) -> None:
     path.write_text("- a list")
     with pytest.raises(ConfigError, match="expected a mapping"):
         Robot.from_yaml(path)
+
+
+def test_nearest_equivalent_turns_whole_turns_within_the_limits(ur5: Robot) -> None:
+    q = np.array([0.0, -1.5, 3.0, 0.0, 1.5, 3.0])
+    reference = np.array([0.0, -1.5, -3.0, 0.0, 1.5, -3.0])
+    near = ur5.nearest_equivalent(q, reference)
+    # The wrist (+-2 pi) turns to -3.28 rad; the elbow (+-pi) cannot leave its limits.
+    assert np.allclose(near, [0.0, -1.5, 3.0, 0.0, 1.5, 3.0 - 2 * np.pi])
+    assert ur5.tcp_pose(near).isApprox(ur5.tcp_pose(q), 1e-9)
+    assert np.allclose(ur5.nearest_equivalent(reference, reference), reference)

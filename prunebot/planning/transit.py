@@ -4,7 +4,7 @@ First the straight joint-space segment, checked densely (every `check_step` [rad
 joint motion). When it collides, the segments through each given via configuration (the plan's
 start pose, known to be free and away from the vine; or a sequence of them, e.g. both ends backed
 off along their approach axes) are checked the same way; the first free path is used. When none
-is, OMPL's RRTConnect plans in the joint-limit box within a time budget (validity checked at half
+is, OMPL's RRTConnect plans in the joint-limit box within a time budget (validity checked at
 the dense step), its path is simplified (OMPL's shortcutting, stopped at `simplify_time`), and the
 simplified polyline is checked again at the dense step before it is returned; a run that finds
 nothing or fails that check is repeated up to `attempts` times.
@@ -165,9 +165,10 @@ class TransitPlanner:
 
         setup.setStateValidityChecker(valid)
         information = setup.getSpaceInformation()
-        # Half the dense check's step, so that OMPL's path usually passes that check too.
+        # The dense check's step. OMPL measures it in the Euclidean norm of the joint motion, which
+        # is at least the largest joint's motion the dense check steps by: as dense or denser.
         information.setStateValidityCheckingResolution(
-            0.5 * self.check_step / max(space.getMaximumExtent(), 1e-9)
+            self.check_step / max(space.getMaximumExtent(), 1e-9)
         )
         start, goal = space.allocState(), space.allocState()
         for i in range(n):

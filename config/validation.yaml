@@ -6,6 +6,8 @@ validation:
     match_distance_m: 0.05          # a plan cut is matched to the true cut on its cane within this
     match_by: cane                  # cane: plan cane ids are the scene's (another cane fails);
                                     # distance: ids from elsewhere (perception), nearest cut wins
+                                    # (reference cuts with the plan's target ids, as those of
+                                    # `validate --perceived`, are matched by id whatever this says)
     position_tolerance_m: 0.01      # TCP origin to the true cut point at the cut event
     roll_tolerance_rad: 0.0873      # 5 deg: blade-plane normal vs the cane, about the approach axis
     squareness_tolerance_rad: 0.524 # 30 deg: blade-plane normal vs the full 3D cane tangent

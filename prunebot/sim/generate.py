@@ -235,7 +235,8 @@ def write_scene(capture: SimCapture, settings: SimSettings, out: Path) -> list[P
         path = meshes_dir / f"{instance_id:04d}.obj"
         mesh.write_obj(path, name=f"{category}_{instance_id}")
         written.append(path)
-    trellis = concatenate([*[post_mesh(p) for p in capture.vine.trellis.posts], meshes.wires])
+    wires = [] if meshes.wires is None else [meshes.wires]
+    trellis = concatenate([*[post_mesh(p) for p in capture.vine.trellis.posts], *wires])
     trellis.write_obj(meshes_dir / "trellis.obj", name="trellis")
     written.append(meshes_dir / "trellis.obj")
     files: dict[str, Any] = {

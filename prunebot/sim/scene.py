@@ -44,6 +44,10 @@ from prunebot.sim.vine_settings import MeshSettings, Pose, SimSettings
 logger = logging.getLogger(__name__)
 
 
+WIRE_RGBA = (0.55, 0.56, 0.58, 1.0)
+"""Colour of the trellis wires."""
+
+
 class DisplayError(PrunebotError):
     """The PyBullet GUI was asked for where no display exists."""
 
@@ -90,13 +94,13 @@ class InstanceMeshes:
     Attributes:
         instances: instance id -> (category name, mesh).
         posts: one mesh per post.
-        wires: all wires in one mesh.
+        wires: all wires in one mesh (None for a vine without wires).
 
     """
 
     instances: dict[int, tuple[str, TriMesh]]
     posts: tuple[TriMesh, ...]
-    wires: TriMesh
+    wires: TriMesh | None
 
 
 def build_meshes(vine: VineModel, settings: MeshSettings) -> InstanceMeshes:
@@ -119,7 +123,7 @@ def build_meshes(vine: VineModel, settings: MeshSettings) -> InstanceMeshes:
             node_mesh(node, rings=settings.node_rings, sides=settings.node_sides),
         )
     posts = tuple(post_mesh(post) for post in vine.trellis.posts)
-    wires = concatenate([wire_mesh(w) for w in vine.trellis.wires])
+    wires = concatenate([wire_mesh(w) for w in vine.trellis.wires]) if vine.trellis.wires else None
     return InstanceMeshes(out, posts, wires)
 
 
@@ -145,6 +149,10 @@ class WorldBodies:
         robot: the arm's body (None without a robot).
         shear: the shear's body (None without a robot).
         background: ground, sky, trellis and the other rows.
+        ground: the ground's body (None without a ground).
+        posts: the target row's posts, one body each.
+        wires: the target row's wires, one body (None without wires).
+        static: static meshes added with `VineWorld.add_static_mesh`.
 
     """
 
@@ -153,6 +161,10 @@ class WorldBodies:
     robot: int | None = None
     shear: int | None = None
     background: list[int] = field(default_factory=list)
+    ground: int | None = None
+    posts: list[int] = field(default_factory=list)
+    wires: int | None = None
+    static: list[int] = field(default_factory=list)
 
 
 class VineWorld(Closing):
@@ -167,6 +179,7 @@ class VineWorld(Closing):
             the shipped robots/ when None).
         gui: open the PyBullet GUI instead of the headless DIRECT mode.
         texture_seed: seed of the procedural textures (default: the vine's seed).
+        ground: build the ground (a vine known only from a camera has no known ground).
 
     """
 
@@ -180,6 +193,7 @@ class VineWorld(Closing):
         robot_dir: Path | None = None,
         gui: bool = False,
         texture_seed: int | None = None,
+        ground: bool = True,
     ) -> None:
         self.vine = vine
         self.settings = settings
@@ -198,7 +212,7 @@ class VineWorld(Closing):
                 name: p.loadTexture(str(path), physicsClientId=self.client)
                 for name, path in paths.items()
             }
-            self._build_background()
+            self._build_background(ground=ground)
             self._build_vine()
             if robot is not None:
                 self._build_robot(robot, robot.q_home if q is None else q)
@@ -222,6 +236,14 @@ class VineWorld(Closing):
                 continue
             for link in range(-1, p.getNumJoints(body, physicsClientId=self.client)):
                 p.changeVisualShape(body, link, rgbaColor=[0, 0, 0, 0], physicsClientId=self.client)
+
+    def add_static_mesh(
+        self, mesh: TriMesh, *, rgba: tuple[float, float, float, float], texture: str | None = None
+    ) -> int:
+        """Add a static concave mesh given in the base frame; its body id (in `bodies.static`)."""
+        body = self._add_mesh(mesh, texture=texture, rgba=rgba, T=np.eye(4))
+        self.bodies.static.append(body)
+        return body
 
     # --- queries --------------------------------------------------------------------------------
 
@@ -295,19 +317,21 @@ class VineWorld(Closing):
             self.bodies.instance_of_body[body] = instance_id
             self.bodies.body_of_instance[instance_id] = body
 
-    def _build_background(self) -> None:
+    def _build_background(self, *, ground: bool) -> None:
         scene = self.settings.scene
         white = (1.0, 1.0, 1.0, 1.0)
         T = self.T_base_row
         sky_x = 0.8 * self.settings.camera.far_m
         width, height = 5.0 * sky_x, 1.2 * sky_x
-        ground = box_mesh(
-            centre=np.array([0.0, 0.0, -0.05]),
-            size=np.array([2.0 * sky_x, width, 0.1]),
-            uv_scale_m=1.5,
-        )
         add = self.bodies.background.append
-        add(self._add_mesh(ground, texture="soil", rgba=white, T=T))
+        if ground:
+            soil = box_mesh(
+                centre=np.array([0.0, 0.0, -0.05]),
+                size=np.array([2.0 * sky_x, width, 0.1]),
+                uv_scale_m=1.5,
+            )
+            self.bodies.ground = self._add_mesh(soil, texture="soil", rgba=white, T=T)
+            add(self.bodies.ground)
         backdrop = box_mesh(
             centre=np.array([sky_x, 0.0, height / 2.0 - 2.0]), size=np.array([1.0, width, height])
         )
@@ -319,8 +343,11 @@ class VineWorld(Closing):
         )
         add(self._add_mesh(backdrop, texture="sky", rgba=white, T=T))
         for post in self.meshes.posts:
-            add(self._add_mesh(post, texture="post", rgba=white, T=T))
-        add(self._add_mesh(self.meshes.wires, texture=None, rgba=(0.55, 0.56, 0.58, 1.0), T=T))
+            self.bodies.posts.append(self._add_mesh(post, texture="post", rgba=white, T=T))
+            add(self.bodies.posts[-1])
+        if self.meshes.wires is not None:
+            self.bodies.wires = self._add_mesh(self.meshes.wires, texture=None, rgba=WIRE_RGBA, T=T)
+            add(self.bodies.wires)
         for row in range(1, scene.other_rows + 1):
             self._build_other_row(row)
 
@@ -359,7 +386,8 @@ class VineWorld(Closing):
             add(self._add_mesh(concatenate(canes), texture="cane", rgba=white, T=T))
         for post in self.meshes.posts:
             add(self._add_mesh(post, texture="post", rgba=white, T=T))
-        add(self._add_mesh(self.meshes.wires, texture=None, rgba=(0.55, 0.56, 0.58, 1.0), T=T))
+        if self.meshes.wires is not None:
+            add(self._add_mesh(self.meshes.wires, texture=None, rgba=WIRE_RGBA, T=T))
 
     def _build_robot(self, robot: Robot, q: FloatArray) -> None:
         q = robot.check_configuration(q)

@@ -76,6 +76,13 @@ def _stage_progress(console: Console) -> tuple[Progress, dict[str, TaskID]]:
 def validate_command(
     plan_dir: Annotated[Path, typer.Argument(help="Plan folder (`prunebot plan --out`).")],
     scene: SceneOption = None,
+    perceived: Annotated[
+        bool,
+        typer.Option(
+            "--perceived",
+            help="Validate against the vine perceived in PLAN_DIR (obstacles.json, targets.json).",
+        ),
+    ] = False,
     out: Annotated[
         Path | None,
         typer.Option("--out", help="Output folder (default: PLAN_DIR/validation)."),
@@ -92,16 +99,32 @@ def validate_command(
         float, typer.Option("--fps", help="Animation frame rate, in frames per second.", min=0.1)
     ] = 4.0,
 ) -> None:
-    """Replay a plan in PyBullet against a scene; report per cut and for the plan."""
-    if scene is None:
-        raise InvalidInputError("give the scene to validate against: --scene SCENE_DIR")
+    """Replay a plan in PyBullet against a scene; report per cut and for the plan.
+
+    The scene is a simulated one (--scene: errors against its ground truth) or the vine the plan
+    was made from (--perceived: errors against perception's targets and reconstructed vine).
+    """
+    if scene is not None and perceived:
+        raise InvalidInputError(
+            "give either --scene SCENE_DIR or --perceived, not both: a plan is validated "
+            "against one scene"
+        )
+    if scene is None and not perceived:
+        raise InvalidInputError(
+            "give the scene to validate against: --scene SCENE_DIR (a simulated scene), or "
+            "--perceived (the vine perceived in PLAN_DIR: obstacles.json and targets.json)"
+        )
     from prunebot.validation.report import print_report
-    from prunebot.validation.validator import Validator, load_inputs
+    from prunebot.validation.validator import Validator, load_inputs, load_perceived_inputs
 
     settings = _settings(config)
     out = out if out is not None else plan_dir / "validation"
-    _check_out(out, [plan_dir, scene])
-    inputs = load_inputs(plan_dir, scene, robot=robot)
+    _check_out(out, [plan_dir] if scene is None else [plan_dir, scene])
+    inputs = (
+        load_perceived_inputs(plan_dir, robot=robot)
+        if scene is None
+        else load_inputs(plan_dir, scene, robot=robot)
+    )
     console = Console(stderr=True)
     bar, tasks = _stage_progress(console)
 

@@ -32,8 +32,8 @@ class CutMatch:
 
     Attributes:
         reference: the matched cut, None when none lies within the match distance.
-        by: `cane` (same cane, nearest), `distance` (nearest of any cane: the planner's cane id
-            is wrong) or `none`.
+        by: `id` (the reference of the plan cut's target id), `cane` (same cane, nearest),
+            `distance` (nearest of any cane: the planner's cane id is wrong) or `none`.
         distance_m: from the planned target point to the reference point [m].
 
     """
@@ -53,9 +53,13 @@ def match_cut(
     """The nearest reference cut on the same cane within `max_distance_m`, else of any cane.
 
     With `by_cane` False (plan cane ids from another namespace, e.g. perception's instance ids)
-    only the distance counts.
+    only the distance counts. A reference cut whose `target_id` is the plan cut's id (a perceived
+    scene made from the plan's own targets) is taken first, whatever its distance.
     """
     p_target = cut.p_base_target
+    for reference in references:
+        if reference.target_id is not None and reference.target_id == cut.id:
+            return CutMatch(reference, "id", float(np.linalg.norm(reference.p_base - p_target)))
 
     def nearest(pool: list[ReferenceCut]) -> tuple[ReferenceCut | None, float]:
         if not pool:

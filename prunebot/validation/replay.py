@@ -22,11 +22,14 @@ import pybullet as p
 from prunebot.closing import Closing
 from prunebot.errors import RobotMismatchError
 from prunebot.planning.robot import Robot
-from prunebot.sim.scene import VineWorld
+from prunebot.sim.scene import WIRE_RGBA, VineWorld
 from prunebot.validation.frames import matrix_from_pybullet, quaternion_xyzw, rotation_z
 from prunebot.validation.scene_input import ValidationScene
 
 logger = logging.getLogger(__name__)
+
+_WOOD_RGBA = (0.45, 0.32, 0.2, 1.0)
+"""Colour of a scene's static wood (`ValidationScene.obstacles` of the vine)."""
 
 
 @dataclass(frozen=True)
@@ -34,7 +37,7 @@ class BodyInfo:
     """What a PyBullet body of the world is.
 
     Attributes:
-        kind: cane, node, cordon, trellis or ground.
+        kind: cane, node, cordon, trellis, ground, or vine (a scene's static wood of no cane).
         instance_id: the vine instance id as a string (None for the trellis and ground).
         label: a readable name, e.g. `cane 7`.
         cane_id: for a cane its id, for a node the cane it sits on (None otherwise).
@@ -68,7 +71,10 @@ class ReplayWorld(Closing):
     ) -> None:
         self.scene = scene
         self.robot = robot
-        self.world = VineWorld(scene.vine, scene.world_settings(), robot=robot, robot_dir=robot_dir)
+        settings = scene.world_settings()
+        self.world = VineWorld(
+            scene.vine, settings, robot=robot, robot_dir=robot_dir, ground=scene.ground
+        )
         try:
             self.client = self.world.client
             arm, shear = self.world.bodies.robot, self.world.bodies.shear
@@ -82,7 +88,7 @@ class ReplayWorld(Closing):
             self.T_mount_tcp = self._shear_tcp_offset()
             self.tool_roll_offset_rad = 0.0
             self.set_tool_roll_offset(offset_rad=tool_roll_offset_rad)
-            self.bodies = self._classify_bodies()
+            self.bodies = {**self._classify_bodies(), **self._add_scene_obstacles()}
         except BaseException:
             self.world.close()
             raise
@@ -180,13 +186,20 @@ class ReplayWorld(Closing):
             kind = categories[instance]
             cane = str(instance) if kind == "cane" else cane_of_node.get(instance)
             bodies[body] = BodyInfo(kind, str(instance), f"{kind} {instance}", cane)
-        background = self.world.bodies.background
-        # VineWorld's background order: ground, sky backdrop, posts, wires (then other rows).
-        if background:
-            bodies[background[0]] = BodyInfo("ground", None, "ground")
-        posts = len(self.world.meshes.posts)
-        for k, body in enumerate(background[2 : 2 + posts]):
+        built = self.world.bodies
+        if built.ground is not None:
+            bodies[built.ground] = BodyInfo("ground", None, "ground")
+        for k, body in enumerate(built.posts):
             bodies[body] = BodyInfo("trellis", None, f"post {k}")
-        if len(background) > 2 + posts:
-            bodies[background[2 + posts]] = BodyInfo("trellis", None, "wires")
+        if built.wires is not None:
+            bodies[built.wires] = BodyInfo("trellis", None, "wires")
+        return bodies
+
+    def _add_scene_obstacles(self) -> dict[int, BodyInfo]:
+        """The scene's static meshes beyond the vine model (a perceived scene's trellis)."""
+        bodies: dict[int, BodyInfo] = {}
+        for obstacle in self.scene.obstacles:
+            rgba = WIRE_RGBA if obstacle.kind == "trellis" else _WOOD_RGBA
+            body = self.world.add_static_mesh(obstacle.mesh, rgba=rgba)
+            bodies[body] = BodyInfo(obstacle.kind, None, obstacle.label, obstacle.cane_id)
         return bodies

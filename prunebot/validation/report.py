@@ -28,7 +28,7 @@ class CutResult(_Model):
     Attributes:
         cut_id, cane_id: the plan's cut and the cane it was told to cut.
         t_shear_close: when the shear closes [s].
-        matched_by: `cane`, `distance` or `none` (see `cut_checks.match_cut`).
+        matched_by: `id`, `cane`, `distance` or `none` (see `cut_checks.match_cut`).
         reference_cane_id: the matched reference cut's cane.
         match_distance_m: planned target to reference cut [m].
         position_error_m: TCP origin to the reference cut point [m].
@@ -195,6 +195,13 @@ class ValidationReport(_Model):
         return cls.from_json(path.read_text(encoding="utf-8"), source=str(path))
 
 
+PERCEIVED_CAPTION = (
+    "errors relative to perception: to the targets (targets.json) and the reconstructed vine "
+    "(obstacles.json), not to the true vine"
+)
+"""What the cut table of a perceived scene says under it."""
+
+
 def _mm(value: float | None) -> str:
     return "-" if value is None else f"{1000.0 * value:.1f}"
 
@@ -210,7 +217,12 @@ def verdict(passed: bool) -> str:
 
 def print_report(report: ValidationReport, console: Console) -> None:
     """The report as rich tables: one row per cut, then the plan-level checks."""
-    table = Table(title=f"validation of {report.plan_dir} against {report.scene}")
+    perceived = report.scene_source == "perceived"
+    against = f"the vine perceived in {report.scene}" if perceived else report.scene
+    table = Table(
+        title=f"validation of {report.plan_dir} against {against}",
+        caption=PERCEIVED_CAPTION if perceived else None,
+    )
     for column in (
         "cut",
         "cane",

@@ -4,8 +4,9 @@
 - `source = "ground_truth"`: a simulated scene folder (`prunebot sim generate`): the vine model
   from scene.json and the true cuts from ground_truth.json;
 - `source = "perceived"`: a reconstructed vine (tubes fitted to an RGB-D capture) and the cuts
-  perception selected, built with `ValidationScene(...)` directly. Errors are then measured
-  against the perceived cuts, not the truth.
+  perception selected: `perceived_scene` reads them from a plan folder (obstacles.json and
+  targets.json, see `perceived_scene.py`), or build one with `ValidationScene(...)`. Errors are
+  then measured against the perceived cuts and vine, not the truth.
 
 Cane ids are strings (the plan's `cane_id`); the vine model's integer instance ids are written
 in decimal.
@@ -22,6 +23,7 @@ from typing import Any, Literal
 import numpy as np
 
 from prunebot.errors import ConfigError, SceneFolderError
+from prunebot.sim.meshes import TriMesh
 from prunebot.sim.vine_model import VineModel
 from prunebot.sim.vine_settings import SimSettings
 
@@ -39,6 +41,8 @@ class ReferenceCut:
         p_base: the cut on the cane centreline [m], shape (3,).
         tangent_base: unit cane direction there (towards the tip), shape (3,).
         radius_m: cane radius at the cut [m].
+        target_id: the plan target this is the reference of (perceived scenes: the targets'
+            ids, which the plan's cuts carry, so they are matched by id); None for true cuts.
 
     """
 
@@ -46,6 +50,26 @@ class ReferenceCut:
     p_base: np.ndarray
     tangent_base: np.ndarray
     radius_m: float
+    target_id: str | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class StaticObstacle:
+    """Scene geometry that is not an organ of the `VineModel`: a static mesh in the base frame.
+
+    Attributes:
+        label: a readable name, e.g. `trellis capsule 0`.
+        kind: `trellis`, `vine` (wood of no known cane) or `cane` (a piece of cane `cane_id`,
+            which the contact exception and the jaw rays treat as that cane).
+        mesh: the surface, base frame [m].
+        cane_id: the cane it belongs to (kind `cane`), else None.
+
+    """
+
+    label: str
+    kind: Literal["trellis", "vine", "cane"]
+    mesh: TriMesh
+    cane_id: str | None = None
 
 
 @dataclass(frozen=True)
@@ -77,6 +101,8 @@ class ValidationScene:
         reference_cuts: the cuts errors are measured against.
         robot_name: the robot the scene was made for (None: any).
         source: where the reference comes from (see the module docstring).
+        obstacles: further static meshes (a perceived scene's trellis), base frame.
+        ground: the world has a ground plane (a vine known only from a camera has none).
 
     """
 
@@ -87,6 +113,8 @@ class ValidationScene:
     reference_cuts: tuple[ReferenceCut, ...]
     robot_name: str | None = None
     source: SceneSource = "ground_truth"
+    obstacles: tuple[StaticObstacle, ...] = ()
+    ground: bool = True
 
     def centreline(self, cane_id: str) -> CaneCentreline | None:
         """The cane's centreline in the base frame, or None for an unknown cane."""

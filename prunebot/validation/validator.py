@@ -33,6 +33,7 @@ from prunebot.validation.cut_checks import (
     squareness_error_rad,
 )
 from prunebot.validation.limits import check_limits
+from prunebot.validation.perceived_scene import perceived_scene
 from prunebot.validation.plan_input import LoadedPlan, PlanCut, load_plan
 from prunebot.validation.pybullet_controller import PyBulletController
 from prunebot.validation.replay import ReplayWorld
@@ -70,6 +71,15 @@ def load_inputs(
     plan = load_plan(plan_dir)
     scene = load_scene(scene_dir)
     return inputs_for(plan, scene, robot=robot)
+
+
+def load_perceived_inputs(plan_dir: Path, *, robot: str | Path | None = None) -> ValidationInputs:
+    """Read a plan folder and the vine perceived in it (obstacles.json, targets.json).
+
+    See `perceived_scene`; PlanFolderError when the plan was not made with perceived obstacles.
+    """
+    plan = load_plan(plan_dir)
+    return inputs_for(plan, perceived_scene(plan_dir), robot=robot)
 
 
 def inputs_for(
@@ -482,13 +492,21 @@ def _plan_reasons(
 
 def validate_folders(
     plan_dir: Path,
-    scene_dir: Path,
+    scene_dir: Path | None,
     *,
     settings: ValidationSettings,
     robot: str | Path | None = None,
     dynamic: bool = False,
     progress: Progress | None = None,
 ) -> ValidationReport:
-    """Validate the plan in `plan_dir` against the scene in `scene_dir` (no media)."""
-    with Validator(load_inputs(plan_dir, scene_dir, robot=robot), settings) as validator:
+    """Validate the plan in `plan_dir` against the scene in `scene_dir` (no media).
+
+    `scene_dir` None: against the vine perceived in the plan folder (`load_perceived_inputs`).
+    """
+    inputs = (
+        load_perceived_inputs(plan_dir, robot=robot)
+        if scene_dir is None
+        else load_inputs(plan_dir, scene_dir, robot=robot)
+    )
+    with Validator(inputs, settings) as validator:
         return validator.validate(dynamic=dynamic, progress=progress)

@@ -1,0 +1,234 @@
+"""The perceived scene of a plan folder: the vine reconstructed from the images, and its targets.
+
+`prunebot plan` from images (or from a scene with `--obstacles perceived`) writes, next to the
+plan, the cut targets it localised (targets.json) and the vine it reconstructed (obstacles.json:
+the obstacle description of `prunebot.planning.vine_obstacles`, base frame). `perceived_scene`
+turns them into a `ValidationScene` with `source = "perceived"`:
+- every `vine.canes` entry (a cane or a cordon centre line with one radius; perception does not
+  say which) becomes a cane of a `VineModel` with a constant-radius tube, in a row frame that is
+  the base frame (`T_base_row` = identity). What perception does not know is left empty: no
+  cordons, nodes or trellis in the model, no parent (`parent_id` -1, habit upright). Cane ids
+  must be integers (perception's instance ids);
+- every other entry (`vine` capsules, boxes, meshes; the whole `trellis` group) becomes a
+  `StaticObstacle` mesh: a vine capsule with a `cane_id` counts as that cane;
+- the reference cuts are the targets: the point of `T_base_cut`, the measured `cane_tangent`
+  (else the pose's y axis), `cane_radius`, and the target id, by which the plan's cuts are
+  matched;
+- the world has no ground: the camera does not say where it is.
+
+Errors measured against such a scene are relative to perception: they say whether the robot
+executes what was planned on what was seen, not whether the cut is right on the real vine.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from prunebot.errors import (
+    AssetNotFoundError,
+    ConfigError,
+    InvalidInputError,
+    PlanFolderError,
+    format_names,
+)
+from prunebot.planning.cut_target import CutTarget, targets_from_data
+from prunebot.planning.vine_obstacles import load_mesh_triangles, obstacles_from_description
+from prunebot.sim.meshes import TriMesh, box_mesh, tube_mesh
+from prunebot.sim.scene import pose_matrix
+from prunebot.sim.vine_model import Cane, Habit, ParentKind, Trellis, Tube, VineModel
+from prunebot.sim.vine_settings import MeshSettings, Pose, SceneSettings, SimSettings
+from prunebot.validation.scene_input import ReferenceCut, StaticObstacle, ValidationScene
+
+logger = logging.getLogger(__name__)
+
+PERCEIVED_FILES = ("targets.json", "obstacles.json")
+"""What a plan folder needs to be validated against its perceived vine."""
+
+_MIN_STEP_M = 1e-6
+"""Centre-line points closer than this to the previous one are dropped [m]."""
+
+
+def perceived_scene(plan_dir: Path, *, settings: SimSettings | None = None) -> ValidationScene:
+    """The vine perceived in `plan_dir` (obstacles.json) with its targets (targets.json).
+
+    `settings` gives the tessellation and rendering (default: `SimSettings()`); its scene
+    placement is replaced by the base frame. PlanFolderError names the missing or malformed file.
+    """
+    if not plan_dir.is_dir():
+        raise PlanFolderError(f"plan folder {plan_dir} does not exist or is not a folder")
+    missing = [name for name in PERCEIVED_FILES if not (plan_dir / name).is_file()]
+    if missing:
+        present = sorted(p.name for p in plan_dir.iterdir())
+        raise PlanFolderError(
+            f"{plan_dir} has no {' or '.join(missing)}: this plan was not made from images with "
+            "perceived obstacles (`prunebot plan --rgb ... --depth ... --camera ... "
+            "--segmentation ...`, or `--scene DIR --obstacles perceived`); validate it against "
+            f"its scene with --scene SCENE_DIR instead. The folder holds: {format_names(present)}"
+        )
+    base = settings or SimSettings()
+    scene_settings = SceneSettings.model_validate(
+        {**base.scene.model_dump(), "T_base_row": Pose(), "other_rows": 0}
+    )
+    world_settings = base.model_copy(update={"scene": scene_settings})
+    targets = _targets(plan_dir / "targets.json")
+    canes, obstacles = _vine(plan_dir / "obstacles.json", world_settings)
+    vine = VineModel(
+        seed=0, age_years=0.0, trellis=Trellis((), ()), cordons=(), canes=canes, nodes=()
+    )
+    references = tuple(_reference(t) for t in targets)
+    logger.debug(
+        "perceived scene %s: %d canes, %d other obstacles, %d targets",
+        plan_dir,
+        len(canes),
+        len(obstacles),
+        len(references),
+    )
+    return ValidationScene(
+        name=plan_dir.name,
+        vine=vine,
+        settings=world_settings,
+        T_base_row=np.eye(4),
+        reference_cuts=references,
+        robot_name=_robot_name(plan_dir / "plan.json"),
+        source="perceived",
+        obstacles=obstacles,
+        ground=False,
+    )
+
+
+def _read_json(path: Path) -> Any:
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise PlanFolderError(f"{path}: not valid JSON: {exc}") from exc
+
+
+def _robot_name(path: Path) -> str | None:
+    """The robot of plan.json (None when there is no plan.json: `load_plan` says so)."""
+    if not path.is_file():
+        return None
+    data = _read_json(path)
+    robot = data.get("robot") if isinstance(data, dict) else None
+    return None if robot is None else str(robot)
+
+
+def _targets(path: Path) -> list[CutTarget]:
+    try:
+        return targets_from_data(_read_json(path), source=str(path))
+    except ConfigError as exc:
+        raise PlanFolderError(str(exc)) from exc
+
+
+def _reference(target: CutTarget) -> ReferenceCut:
+    return ReferenceCut(
+        cane_id=target.cane_id,
+        p_base=target.p_base_cut,
+        tangent_base=target.cane_axis_base,
+        radius_m=float(target.cane_radius),
+        target_id=target.id,
+    )
+
+
+def _vine(path: Path, settings: SimSettings) -> tuple[tuple[Cane, ...], tuple[StaticObstacle, ...]]:
+    """The canes and the other obstacles of an obstacle description file."""
+    data = _read_json(path)
+    try:
+        # The planner's reader checks the format (unknown keys, shapes, radii, mesh files).
+        obstacles_from_description(data, folder=path.parent, source=str(path))
+    except (ConfigError, AssetNotFoundError) as exc:
+        raise PlanFolderError(str(exc)) from exc
+    vine, trellis = data.get("vine", {}), data.get("trellis", {})
+    canes: list[Cane] = []
+    for entry in vine.get("canes", []):
+        cane = _cane(entry, where=str(path))
+        if cane is not None:
+            canes.append(cane)
+    ids = [c.id for c in canes]
+    repeated = sorted({i for i in ids if ids.count(i) > 1})
+    if repeated:
+        raise PlanFolderError(f"{path}: cane ids {repeated} appear more than once")
+    meshes = settings.meshes
+    obstacles: list[StaticObstacle] = []
+    for role, group in (("vine", vine), ("trellis", trellis)):
+        try:
+            obstacles += _group_obstacles(group, role=role, folder=path.parent, meshes=meshes)
+        except (ConfigError, InvalidInputError) as exc:
+            raise PlanFolderError(f"{path}: {role}: {exc}") from exc
+    return tuple(canes), tuple(obstacles)
+
+
+def _cane(entry: dict[str, Any], *, where: str) -> Cane | None:
+    text = str(entry["id"])
+    try:
+        cane_id = int(text)
+    except ValueError:
+        raise PlanFolderError(
+            f"{where}: cane id {text!r} is not an integer; the validator meshes perceived "
+            "canes under perception's instance ids"
+        ) from None
+    points = _polyline(np.asarray(entry["points"], dtype=float))
+    if len(points) < 2:
+        logger.warning("%s: cane %s has fewer than two distinct points; left out", where, text)
+        return None
+    radii = np.full(len(points), float(entry["radius"]))
+    return Cane(cane_id, ParentKind.CORDON, -1, 0.0, None, Habit.UPRIGHT, Tube(points, radii))
+
+
+def _polyline(points: np.ndarray) -> np.ndarray:
+    """The points without those that repeat the previous one (a tube needs distinct points)."""
+    keep = [0]
+    for i in range(1, len(points)):
+        if np.linalg.norm(points[i] - points[keep[-1]]) > _MIN_STEP_M:
+            keep.append(i)
+    kept: np.ndarray = points[keep]
+    return kept
+
+
+def _group_obstacles(
+    group: dict[str, Any], *, role: str, folder: Path, meshes: MeshSettings
+) -> list[StaticObstacle]:
+    """Static meshes of one description group (`vine` without its canes, or `trellis`)."""
+    kind: Literal["trellis", "vine"] = "trellis" if role == "trellis" else "vine"
+
+    def tube(points: Any, radius: float) -> TriMesh | None:
+        kept = _polyline(np.asarray(points, dtype=float))
+        if len(kept) < 2:
+            return None
+        return tube_mesh(
+            Tube(kept, np.full(len(kept), radius)),
+            sides=meshes.tube_sides,
+            max_ring_spacing_m=meshes.max_ring_spacing_m,
+        )
+
+    found: list[StaticObstacle] = []
+    if role == "trellis":
+        for entry in group.get("canes", []):
+            mesh = tube(entry["points"], float(entry["radius"]))
+            if mesh is not None:
+                found.append(StaticObstacle(f"trellis line {entry['id']}", kind, mesh))
+    for i, capsule in enumerate(group.get("capsules", [])):
+        mesh = tube([capsule["a"], capsule["b"]], float(capsule["radius"]))
+        cane_id = capsule.get("cane_id") if role == "vine" else None
+        if mesh is None:
+            continue
+        if cane_id is None:
+            found.append(StaticObstacle(f"{role} capsule {i}", kind, mesh))
+        else:
+            label = f"{role} capsule {i} (cane {cane_id})"
+            found.append(StaticObstacle(label, "cane", mesh, str(cane_id)))
+    for i, box in enumerate(group.get("boxes", [])):
+        pose = Pose.model_validate({"xyz": box["center"], "rpy": box.get("rpy", [0.0, 0.0, 0.0])})
+        mesh = box_mesh(centre=np.zeros(3), size=np.asarray(box["size"], dtype=float))
+        found.append(StaticObstacle(f"{role} box {i}", kind, mesh.transformed(pose_matrix(pose))))
+    for i, entry in enumerate(group.get("meshes", [])):
+        vertices, faces = load_mesh_triangles(
+            folder / entry["path"], scale=float(entry.get("scale", 1.0))
+        )
+        mesh = TriMesh(vertices, faces, np.zeros((1, 2)), np.zeros_like(faces))
+        found.append(StaticObstacle(f"{role} mesh {i} ({entry['path']})", kind, mesh))
+    return found

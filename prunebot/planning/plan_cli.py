@@ -45,7 +45,7 @@ from prunebot.resources import config_dir
 if TYPE_CHECKING:
     # The planner and the exports import toppra, which imports matplotlib: other commands of the
     # CLI should not pay for that, so they are imported where a plan is made.
-    from prunebot.planning.cut_plan import CutPlan
+    from prunebot.planning.cut_plan import CutPlan, SkippedCut
     from prunebot.planning.planner import Progress as ProgressCallback
 
 
@@ -357,9 +357,19 @@ class PlannedVine:
 
 
 def run_plan(
-    request: PlanRequest, out: Path, *, order: str | None = None, console: Console
+    request: PlanRequest,
+    out: Path,
+    *,
+    order: str | None = None,
+    console: Console,
+    exclude: Callable[[CutTarget], str | None] | None = None,
 ) -> PlannedVine:
-    """Plan from the request's input mode, with a progress bar per stage; write every export."""
+    """Plan from the request's input mode, with a progress bar per stage; write every export.
+
+    `exclude`, when given, is asked about every target before planning: a target it returns a
+    reason for is left out of the plan and listed first among the skipped cuts with that reason
+    (targets.json still lists every localised target).
+    """
     from prunebot.planning.exports import default_formats, write_exports
     from prunebot.planning.planner import plan_cuts
 
@@ -373,6 +383,11 @@ def run_plan(
             bar.update(tasks[stage], completed=done, total=total)
 
         inputs = INPUT_MODES[mode](request, report)
+        excluded = _excluded(inputs.targets, exclude)
+        if excluded:
+            left_out = {s.target_id for s in excluded}
+            kept = [t for t in inputs.targets if t.id not in left_out]
+            inputs = dataclasses.replace(inputs, targets=kept)
         model = Robot.load(inputs.robot)
         plan = plan_cuts(
             inputs.targets,
@@ -383,11 +398,29 @@ def run_plan(
             order_policy=order,
             progress=report,
         )
+    if excluded:
+        plan = dataclasses.replace(plan, skipped=excluded + list(plan.skipped))
     plan = _with_observation_times(plan, inputs.observed)
     written = write_exports(plan, out, default_formats(model.name), inputs=inputs.files)
     if inputs.observed is not None:
         written.update(_write_observed(inputs, out))
     return PlannedVine(plan, inputs, written)
+
+
+def _excluded(
+    targets: list[CutTarget], exclude: Callable[[CutTarget], str | None] | None
+) -> list[SkippedCut]:
+    """The targets `exclude` gives a reason for, as skipped cuts (none without `exclude`)."""
+    if exclude is None:
+        return []
+    from prunebot.planning.cut_plan import SkippedCut
+
+    skipped = []
+    for target in targets:
+        reason = exclude(target)
+        if reason is not None:
+            skipped.append(SkippedCut(target.id, reason))
+    return skipped
 
 
 def _with_observation_times(plan: CutPlan, observed: ObservedCuts | None) -> CutPlan:

@@ -1,4 +1,4 @@
-# Settings of `prunebot demo` (prunebot.demo.pipeline.DemoSettings). Unknown keys are errors.
+# Settings of `prunebot demo` (prunebot.demo.pipeline.DemoOptions). Unknown keys are errors.
 version: 1
 demo:
   # Merged over config/sim.yaml: a network-like segmentation and RealSense-like depth, so the
@@ -18,6 +18,23 @@ demo:
       edge_hole_jump_m: 0.05            # holes at depth edges
       dropout_probability: 0.005
       quantisation_m: 0.001             # D435 depth unit
+  # Robot base offsets along the row [m] (the row frame's +y; each shifts scene.T_base_row), in
+  # the order the platform stops there. Measured on the config/sim.yaml vines of seeds 0-49, UR5:
+  # - the true cuts lie at -1.62..1.13 m along the row, 90 % of them within -0.57..0.54 m;
+  # - the capture camera sees cuts from 0.23 m behind to 0.41 m ahead of the base (a window
+  #   0.64 m wide): 44 % of the true cuts from a single station at 0;
+  # - the UR5 reaches cuts over that window and beyond (seeds 0-19, against the true vine
+  #   meshes: a valid cut candidate for 34-67 % of the true cuts in every 0.1 m band out to
+  #   0.7 m either side), so the camera, not the reach, sets the spacing.
+  # True cuts in the image of some station: [-0.4, 0, 0.4] 90.5 %, [-0.5, 0, 0.5] 92.8 %, four
+  # at [-0.75, -0.25, 0.25, 0.75] 93.1 %. Three stations 0.5 m apart cover -0.73..0.91 m with
+  # 0.14 m of overlap; on seeds 0-9 they did 33 (degraded) and 67 (perfect) of the 150 true
+  # cuts, 0.4 m apart 31 and 61. [0.0] is the single view.
+  stations: [-0.5, 0.0, 0.5]
+  # A localised cut this close to a cut planned at an earlier station (row frame) is left out.
+  # The same cut localised from two stations lies 0-5 mm apart (up to 29 mm seen); 10 % of the
+  # true cuts have another true cut within 31 mm (canes of one spur).
+  same_cut_distance_m: 0.03
   obstacles: perceived                  # the planner's collision scene: perceived | scene
   dynamic: false                        # also execute under PyBullet position control
   media: true                           # renders at each cut, joint plots, GIF

@@ -32,6 +32,10 @@ from rich.table import Table
 
 POSITION_TOLERANCE_M = 0.005
 ROLL_TOLERANCE_RAD = math.radians(5.0)
+VINES_PER_WORKER = 8
+"""Vines a worker process runs before a fresh one replaces it: PyBullet keeps a reference to the
+mesh lists each world passes to createCollisionShape/createVisualShape, about 90 MB per
+station of a full-size scene that a process never gets back."""
 
 
 @dataclass(frozen=True)
@@ -164,7 +168,9 @@ def main(argv: list[str] | None = None) -> int:
         for degraded in (True, False)
         for seed in range(args.start, args.start + args.seeds)
     ]
-    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+    with ProcessPoolExecutor(
+        max_workers=args.workers, max_tasks_per_child=VINES_PER_WORKER
+    ) as pool:
         outcomes = list(track(pool.map(_run, jobs), total=len(jobs), description="vines"))
     rows = {
         "degraded (demo default)": aggregate([o for o in outcomes if o.degraded]),

@@ -204,6 +204,7 @@ class VineWorld(Closing):
         self.client = _connect(gui=gui)
         self.bodies = WorldBodies()
         self._tmp = tempfile.TemporaryDirectory(prefix="prunebot-sim-")
+        self._mesh_count = 0
         try:
             seed = vine.seed if texture_seed is None else texture_seed
             size = settings.render.texture_size_px
@@ -279,20 +280,18 @@ class VineWorld(Closing):
         rgba: tuple[float, float, float, float],
         T: FloatArray,
     ) -> int:
-        vertices, indices, uvs, normals = mesh.render_arrays()
+        # Through OBJ files: PyBullet never frees vertex lists passed to it from Python (about
+        # 80 MB a scene), but frees a mesh it loaded from a file (file caching is off).
+        visual_file, collision_file = self._mesh_files(mesh)
         visual = p.createVisualShape(
             p.GEOM_MESH,
-            vertices=vertices.tolist(),
-            indices=indices.tolist(),
-            uvs=uvs.tolist(),
-            normals=normals.tolist(),
+            fileName=str(visual_file),
             rgbaColor=list(rgba),
             physicsClientId=self.client,
         )
         collision = p.createCollisionShape(
             p.GEOM_MESH,
-            vertices=mesh.vertices.tolist(),
-            indices=mesh.faces.ravel().tolist(),
+            fileName=str(collision_file),
             flags=p.GEOM_FORCE_CONCAVE_TRIMESH,
             physicsClientId=self.client,
         )
@@ -309,6 +308,20 @@ class VineWorld(Closing):
                 body, -1, textureUniqueId=self._textures[texture], physicsClientId=self.client
             )
         return int(body)
+
+    def _mesh_files(self, mesh: TriMesh) -> tuple[Path, Path]:
+        """The mesh in the world's folder: OBJ with uvs and normals, and a binary STL."""
+        self._mesh_count += 1
+        folder = Path(self._tmp.name)
+        visual = folder / f"mesh_{self._mesh_count}.obj"
+        collision = folder / f"mesh_{self._mesh_count}.stl"
+        vertices, indices, uvs, normals = mesh.render_arrays()
+        corners = np.repeat(indices.reshape(-1, 3) + 1, 3, axis=1)
+        faces = ("f %d/%d/%d %d/%d/%d %d/%d/%d\n" * len(corners)) % tuple(corners.ravel().tolist())
+        text = _obj_rows("v", vertices) + _obj_rows("vt", uvs) + _obj_rows("vn", normals) + faces
+        visual.write_text(text, encoding="ascii")
+        _write_binary_stl(collision, mesh.vertices[mesh.faces])
+        return visual, collision
 
     def _build_vine(self) -> None:
         white = (1.0, 1.0, 1.0, 1.0)
@@ -429,6 +442,25 @@ class VineWorld(Closing):
         self.bodies.robot, self.bodies.shear = int(body), int(shear)
 
 
+def _obj_rows(tag: str, values: FloatArray) -> str:
+    """OBJ lines `tag x y [z]` for each row of `values` (9 significant digits)."""
+    rows = np.asarray(values, dtype=float)
+    line = tag + " %.9g" * rows.shape[1] + "\n"
+    text: str = (line * len(rows)) % tuple(rows.ravel().tolist())
+    return text
+
+
+def _write_binary_stl(path: Path, triangles: FloatArray) -> None:
+    """Triangles (F, 3, 3) [m] as a binary STL file (normals left zero: loaders recompute)."""
+    record = np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+    data = np.zeros(len(triangles), dtype=record)
+    data["corners"] = triangles
+    with path.open("wb") as out:
+        out.write(b"prunebot vine mesh".ljust(80, b" "))
+        out.write(np.uint32(len(triangles)).tobytes())
+        out.write(data.tobytes())
+
+
 def _connect(*, gui: bool) -> int:
     if gui and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise DisplayError(
@@ -438,6 +470,10 @@ def _connect(*, gui: bool) -> int:
     client = int(p.connect(p.GUI if gui else p.DIRECT))
     if client < 0:
         raise DependencyError("PyBullet could not start a physics server")
+    # PyBullet caches every mesh file it loads for the life of the process, across clients and
+    # disconnects; each world writes its own mesh files, so the cache would only grow (by about
+    # 80 MB a scene).
+    p.setPhysicsEngineParameter(enableFileCaching=0, physicsClientId=client)
     return client
 
 

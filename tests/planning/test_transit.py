@@ -7,7 +7,10 @@ from prunebot.planning.transit import TransitPlanner
 from prunebot.planning.vine_obstacles import VineObstacles, box_piece
 
 
-def test_colliding_straight_transit_is_replanned_collision_free(ur5: Robot) -> None:
+def _blocked_swing(
+    ur5: Robot,
+) -> tuple[np.ndarray, np.ndarray, CollisionChecker, TransitPlanner]:
+    """A 1.6 rad base-joint swing whose straight path runs through a 12 cm block."""
     q_a = ur5.q_home.copy()
     q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
     mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
@@ -16,6 +19,11 @@ def test_colliding_straight_transit_is_replanned_collision_free(ur5: Robot) -> N
     planner = TransitPlanner(
         checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
     )
+    return q_a, q_b, checker, planner
+
+
+def test_colliding_straight_transit_is_replanned_collision_free(ur5: Robot) -> None:
+    q_a, q_b, checker, planner = _blocked_swing(ur5)
     assert not planner.is_free(np.vstack((q_a, q_b)))
     path = planner.plan(q_a, q_b)
     assert path.success and path.method == "rrt"
@@ -34,14 +42,7 @@ def test_free_transit_is_straight(ur5: Robot) -> None:
 
 
 def test_a_free_via_configuration_is_used_before_rrt(ur5: Robot) -> None:
-    q_a = ur5.q_home.copy()
-    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
-    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
-    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
-    checker = CollisionChecker(ur5, VineObstacles((wall,)))
-    planner = TransitPlanner(
-        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
-    )
+    q_a, q_b, checker, planner = _blocked_swing(ur5)
     blocked = ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])  # in the block: never used
     lifted = ur5.q_home + np.array([0.8, -0.6, 0, 0, 0, 0])
     path = planner.plan(q_a, q_b, via=[blocked, lifted])
@@ -51,14 +52,7 @@ def test_a_free_via_configuration_is_used_before_rrt(ur5: Robot) -> None:
 
 
 def test_rrt_runs_between_the_exits_when_their_ways_out_are_free(ur5: Robot) -> None:
-    q_a = ur5.q_home.copy()
-    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
-    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
-    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
-    checker = CollisionChecker(ur5, VineObstacles((wall,)))
-    planner = TransitPlanner(
-        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
-    )
+    q_a, q_b, checker, planner = _blocked_swing(ur5)
     exit_a = q_a + np.array([0.0, -0.5, 0, 0, 0, 0])
     exit_b = q_b + np.array([0.0, -0.5, 0, 0, 0, 0])
     path = planner.plan(q_a, q_b, exits=(exit_a, exit_b))
@@ -69,14 +63,7 @@ def test_rrt_runs_between_the_exits_when_their_ways_out_are_free(ur5: Robot) -> 
 
 
 def test_an_exit_whose_way_out_collides_is_not_used(ur5: Robot) -> None:
-    q_a = ur5.q_home.copy()
-    q_b = ur5.q_home + np.array([1.6, 0, 0, 0, 0, 0])
-    mid = ur5.tcp_pose(ur5.q_home + np.array([0.8, 0, 0, 0, 0, 0])).translation
-    wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
-    checker = CollisionChecker(ur5, VineObstacles((wall,)))
-    planner = TransitPlanner(
-        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
-    )
+    q_a, q_b, checker, planner = _blocked_swing(ur5)
     through_block = ur5.q_home + np.array([1.0, 0, 0, 0, 0, 0])
     path = planner.plan(q_a, q_b, exits=(through_block, None))
     assert path.success and path.method == "rrt"

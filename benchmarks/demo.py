@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import multiprocessing
 import statistics
 import sys
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -168,10 +168,10 @@ def main(argv: list[str] | None = None) -> int:
         for degraded in (True, False)
         for seed in range(args.start, args.start + args.seeds)
     ]
-    with ProcessPoolExecutor(
-        max_workers=args.workers, max_tasks_per_child=VINES_PER_WORKER
-    ) as pool:
-        outcomes = list(track(pool.map(_run, jobs), total=len(jobs), description="vines"))
+    # multiprocessing.Pool: ProcessPoolExecutor's max_tasks_per_child can hang when it replaces
+    # a worker (Python 3.11).
+    with multiprocessing.Pool(args.workers, maxtasksperchild=VINES_PER_WORKER) as pool:
+        outcomes = list(track(pool.imap(_run, jobs), total=len(jobs), description="vines"))
     rows = {
         "degraded (demo default)": aggregate([o for o in outcomes if o.degraded]),
         "perfect instances, exact depth": aggregate([o for o in outcomes if not o.degraded]),

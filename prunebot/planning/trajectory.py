@@ -29,7 +29,7 @@ class PlannedSegment:
         kind: transit, approach, cut (the dwell) or retreat.
         timed: the timed motion.
         cut_id: the cut it serves (a transit: the cut it leads to; the final return: the last cut).
-        method: how it was made (`ruckig`, `toppra`, `toppra+rrt`, `hold`).
+        method: how it was made (`ruckig`, `ruckig+via`, `ruckig-blend+rrt`, `toppra`, `hold`, ...).
 
     """
 

@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import multiprocessing
 import statistics
 import sys
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -32,10 +32,6 @@ from rich.table import Table
 
 POSITION_TOLERANCE_M = 0.005
 ROLL_TOLERANCE_RAD = math.radians(5.0)
-VINES_PER_WORKER = 8
-"""Vines a worker process runs before a fresh one replaces it: PyBullet keeps a reference to the
-mesh lists each world passes to createCollisionShape/createVisualShape, about 90 MB per
-station of a full-size scene that a process never gets back."""
 
 
 @dataclass(frozen=True)
@@ -168,10 +164,8 @@ def main(argv: list[str] | None = None) -> int:
         for degraded in (True, False)
         for seed in range(args.start, args.start + args.seeds)
     ]
-    # multiprocessing.Pool: ProcessPoolExecutor's max_tasks_per_child can hang when it replaces
-    # a worker (Python 3.11).
-    with multiprocessing.Pool(args.workers, maxtasksperchild=VINES_PER_WORKER) as pool:
-        outcomes = list(track(pool.imap(_run, jobs), total=len(jobs), description="vines"))
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
+        outcomes = list(track(pool.map(_run, jobs), total=len(jobs), description="vines"))
     rows = {
         "degraded (demo default)": aggregate([o for o in outcomes if o.degraded]),
         "perfect instances, exact depth": aggregate([o for o in outcomes if not o.degraded]),

@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich import box
 from rich.console import Console
 from rich.table import Table
 
@@ -85,12 +86,17 @@ def _print(summary: DemoSummary, out: Path, console: Console) -> None:
     several = len(summary.stations) > 1
     columns = ["true cuts (visible)", "selected", "localised", "planned", "validated", "plan"]
     if several:
-        columns = ["station", "base [m]", *columns[:3], "planned earlier", *columns[3:]]
-    table = Table(*columns)
+        # One row per station and the merged row, narrow enough for an 80-column terminal.
+        columns = ["station\n(base, m)", "true\n(visible)", *columns[1:3], "planned\nearlier"]
+        columns += ["planned", "validated", "plan"]
+    table = (
+        Table(*columns, box=box.SIMPLE_HEAD, collapse_padding=True, pad_edge=False)
+        if several
+        else Table(*columns)
+    )
     for station in summary.stations if several else []:
         table.add_row(
-            str(station.station),
-            f"{station.offset_m:+.3f}",
+            f"{station.station} ({station.offset_m:+.2f})",
             f"{station.true_cuts} ({station.true_cuts_visible})",
             str(station.selected),
             str(station.localised),
@@ -108,7 +114,7 @@ def _print(summary: DemoSummary, out: Path, console: Console) -> None:
         _verdict(summary.plan_passed),
     ]
     if several:
-        merged = ["all", "", *merged[:3], str(summary.planned_earlier), *merged[3:]]
+        merged = ["all", *merged[:3], str(summary.planned_earlier), *merged[3:]]
         table.add_section()
     table.add_row(*merged)
     where = f", {len(summary.stations)} stations" if several else ""

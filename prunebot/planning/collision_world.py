@@ -1,6 +1,7 @@
 """`CollisionChecker`: the robot + shear against the vine and trellis, and against itself, on coal.
 
-Pinocchio places the robot's collision geometry at a configuration; coal tests each robot geometry
+The robot's collision geometries are placed along a whole path at once (`geometry_placements`:
+batched forward kinematics of Pinocchio's model); coal tests each robot geometry
 against the obstacle pieces (`vine_obstacles`) whose world bounding boxes overlap the geometry's
 bounding box inflated by the clearance margin (a cheap numpy cull), and tests non-adjacent robot
 links against each other (links on the same joint or on a parent/child joint pair are skipped, and
@@ -28,6 +29,7 @@ import pinocchio as pin
 from scipy.spatial import cKDTree
 
 from prunebot.errors import InvalidInputError
+from prunebot.planning.geometry_placements import GeometryPlacements
 from prunebot.planning.robot import Robot
 from prunebot.planning.vine_obstacles import ObstaclePiece, VineObstacles, mesh_piece
 
@@ -35,6 +37,10 @@ logger = logging.getLogger(__name__)
 
 DEFAULT_JAW_GEOMETRIES = ("shear_blade", "shear_anvil")
 """Name prefixes of the robot geometries the exception zone applies to (the shear's jaws)."""
+
+_SELF = 2
+"""The test kind of a robot-robot pair (kinds 0 and 1: the scene, the exception zone's set)."""
+_NO_TESTS = np.zeros((0, 4), dtype=np.int64)
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,7 @@ class CollisionChecker:
         self.checks = 0
         self._data = robot.model.createData()
         self._geometry_data = robot.collision_data()
+        self._placements = GeometryPlacements(robot)
         objects = robot.collision_model.geometryObjects
         self._geometries = [
             _convex_hull(obj.geometry) if convex_hulls else obj.geometry for obj in objects
@@ -168,34 +175,34 @@ class CollisionChecker:
     ) -> tuple[int, Contact] | None:
         """The first configuration of `path` (K, nq) in collision, with its contact; None if free.
 
-        The configurations are culled together (one batch of numpy work for the whole path), then
-        coal tests the surviving pairs in the order of the path.
+        The whole path is placed and culled together (batched numpy kinematics and bounding
+        volumes), then coal tests the surviving pairs in the order of the path.
         """
         path = np.asarray(path, dtype=float).reshape(-1, self.robot.nq)
         self.checks += len(path)
-        placements = [self._place(q) for q in path]
-        rotations = np.array([[p.rotation for p in row] for row in placements])
-        translations = np.array([[p.translation for p in row] for row in placements])
-        tests: list[tuple[int, int, int, int]] = []  # (k, kind, i, j): kind 0 scene 1 zone 2 self
-        for kind, (scene, rows) in enumerate(self._scene_rows(zone)):
-            tests += self._scene_candidates(rotations, translations, scene, rows, kind)
-        tests += self._self_candidates(rotations, translations)
-        tests.sort()
-        scenes = [scene for scene, _ in self._scene_rows(zone)]
-        for k, kind, i, j in tests:
-            if kind == 2:
-                g1, T1, g2, T2 = (
-                    self._geometries[i],
-                    placements[k][i],
-                    self._geometries[j],
-                    placements[k][j],
-                )
-                other = self._names[j]
+        rotations, translations = self._placements.along(path)
+        scenes = self._scene_rows(zone)
+        found = [
+            self._scene_candidates(rotations, translations, scene, rows, kind)
+            for kind, (scene, rows) in enumerate(scenes)
+        ]
+        found.append(self._self_candidates(rotations, translations))
+        tests = np.concatenate(found)
+        tests = tests[np.lexsort(tests.T[::-1])]  # by configuration, then kind, i, j
+        placed: dict[tuple[int, int], coal.Transform3s] = {}
+
+        def transform(k: int, i: int) -> coal.Transform3s:
+            if (k, i) not in placed:
+                placed[k, i] = coal.Transform3s(rotations[k, i], translations[k, i])
+            return placed[k, i]
+
+        for k, kind, i, j in tests.tolist():
+            if kind == _SELF:
+                g2, T2, other = self._geometries[j], transform(k, j), self._names[j]
             else:
-                scene = scenes[kind]
-                g1, T1 = self._geometries[i], placements[k][i]
+                scene = scenes[kind][0]
                 g2, T2, other = scene.pieces[j].geometry, scene.transforms[j], scene.pieces[j].name
-            if self._collide(g1, T1, g2, T2):
+            if self._collide(self._geometries[i], transform(k, i), g2, T2):
                 return k, Contact(self._names[i], other)
         return None
 
@@ -293,10 +300,14 @@ class CollisionChecker:
         scene: ObstacleSet,
         rows: np.ndarray,
         kind: int,
-    ) -> list[tuple[int, int, int, int]]:
-        """(k, kind, geometry, piece) pairs whose bounding sphere meets the geometry's box."""
+    ) -> np.ndarray:
+        """(k, kind, geometry, piece) rows (M, 4) whose piece's bounding sphere meets the box.
+
+        `rotations` (K, G, 3, 3) and `translations` (K, G, 3) place the robot geometries; only the
+        geometries in `rows` are tested against `scene`.
+        """
         if not scene.pieces or len(rows) == 0:
-            return []
+            return _NO_TESTS
         R = rotations[:, rows].reshape(-1, 3, 3)
         t = translations[:, rows].reshape(-1, 3)
         local_centre = np.tile(self._local_centre[rows], (len(rotations), 1))
@@ -305,23 +316,19 @@ class CollisionChecker:
         radii = np.linalg.norm(local_half, axis=1) + self.margin
         query, piece = scene.near(centres, radii)
         if len(query) == 0:
-            return []
+            return _NO_TESTS
         offset = (scene.centre[piece] - t[query])[:, None, :]
         local = np.matmul(offset, R[query])[:, 0, :] - local_centre[query]
         outside = np.maximum(np.abs(local) - local_half[query], 0.0)
         gap = np.sqrt((outside * outside).sum(axis=1)) - scene.bounding_radius[piece]
         close = gap <= self.margin
         k, g = np.divmod(query[close], len(rows))
-        return [
-            (int(a), kind, int(rows[b]), int(c)) for a, b, c in zip(k, g, piece[close], strict=True)
-        ]
+        return np.column_stack((k, np.full_like(k, kind), rows[g], piece[close]))
 
-    def _self_candidates(
-        self, rotations: np.ndarray, translations: np.ndarray
-    ) -> list[tuple[int, int, int, int]]:
-        """(k, 2, i, j) robot pairs whose world boxes overlap at configuration k."""
+    def _self_candidates(self, rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:
+        """(k, SELF, i, j) rows (M, 4): robot pairs whose world boxes overlap at configuration k."""
         if len(self._self_pairs) == 0:
-            return []
+            return _NO_TESTS
         K, G = rotations.shape[:2]
         lo, hi = self._world_boxes(rotations.reshape(-1, 3, 3), translations.reshape(-1, 3))
         lo, hi = lo.reshape(K, G, 3), hi.reshape(K, G, 3)
@@ -330,7 +337,7 @@ class CollisionChecker:
             lo[:, second] <= hi[:, first], axis=2
         )
         ks, ps = np.nonzero(overlap)
-        return [(int(k), 2, int(first[p]), int(second[p])) for k, p in zip(ks, ps, strict=True)]
+        return np.column_stack((ks, np.full_like(ks, _SELF), first[ps], second[ps]))
 
     def _collide(self, g1: object, T1: object, g2: object, T2: object) -> bool:
         self._result.clear()

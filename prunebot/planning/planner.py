@@ -39,6 +39,7 @@ from prunebot.planning.safety_gate import GateReport, check_trajectory
 from prunebot.planning.timing import (
     Hold,
     Limits,
+    Reversed,
     TimedSegment,
     rest_to_rest,
     through_waypoints,
@@ -313,15 +314,7 @@ def _pieces(
             tcp_distance=candidate.approach_distance,
             tcp_speed=s.candidates.approach_speed,
         )
-        retreat = time_path(
-            candidate.approach_path[::-1],
-            context.limits,
-            dt=context.dt,
-            margin=s.timing.path_limit_margin,
-            gridpoints=s.timing.toppra_gridpoints,
-            tcp_distance=(s.candidates.standoff - candidate.approach_distance)[::-1],
-            tcp_speed=s.candidates.approach_speed,
-        )
+        retreat = Reversed(approach)  # the same line back out, as fast (symmetric limits)
         dwell = max(context.dt, round(s.candidates.dwell / context.dt) * context.dt)
         pieces += [
             PlannedSegment("approach", approach, cut_id, "toppra"),

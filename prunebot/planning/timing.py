@@ -16,6 +16,8 @@
   at the controller period / 4 and, if any joint velocity, acceleration, finite-difference jerk or
   the TCP speed cap (approach lines) is above its limit, slowed down uniformly (time scale k:
   velocity / k, acceleration / k^2, jerk / k^3) until every sample passes.
+- `Reversed`: a segment run backwards in time (the retreat is the approach reversed: with limits
+  symmetric in sign, the time-optimal profile of a reversed path is the reversed profile).
 - `hold`: a constant configuration (the shear's dwell at the cut).
 """
 
@@ -63,6 +65,23 @@ class Hold:
         """Constant position, zero velocity and acceleration."""
         q = np.tile(self.q, (len(t), 1))
         return q, np.zeros_like(q), np.zeros_like(q)
+
+
+@dataclass(frozen=True)
+class Reversed:
+    """`segment` run backwards: q(T - t), -qd(T - t), qdd(T - t)."""
+
+    segment: TimedSegment
+
+    @property
+    def duration(self) -> float:
+        """Length [s], the segment's own."""
+        return self.segment.duration
+
+    def evaluate(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The segment's samples at the mirrored times, velocities negated."""
+        q, qd, qdd = self.segment.evaluate(self.duration - np.asarray(t, dtype=float))
+        return q, -qd, qdd
 
 
 @dataclass(frozen=True)
@@ -292,13 +311,13 @@ def time_path(
     path = toppra.SplineInterpolator(s_way, points)
     velocity = np.column_stack((-limits.velocity, limits.velocity)) * margin
     acceleration = np.column_stack((-limits.acceleration, limits.acceleration)) * margin
+    grid = np.linspace(0.0, s_way[-1], max(gridpoints, len(points)))
     constraints = [
-        _velocity_constraint(path, velocity, s_way, distance, tcp_speed),
+        _velocity_constraint(path, velocity, s_way, distance, tcp_speed, grid),
         toppra_constraint.JointAccelerationConstraint(
             acceleration, discretization_scheme=toppra_constraint.DiscretizationType.Interpolation
         ),
     ]
-    grid = np.linspace(0.0, s_way[-1], max(gridpoints, len(points)))
     algorithm = toppra_algorithm.TOPPRA(
         constraints, path, gridpoints=grid, parametrizer="ParametrizeConstAccel"
     )
@@ -319,22 +338,29 @@ def _velocity_constraint(
     s_way: np.ndarray,
     distance: np.ndarray | None,
     tcp_speed: float | None,
+    grid: np.ndarray,
 ) -> toppra_constraint.Constraint:
     """Joint velocity bounds (nq, 2), tightened along the path where the TCP speed is capped.
 
     The TCP moves |d'(s)| sd metres per second (d: TCP distance along the path), joint i moves
     |q_i'(s)| sd; bounding each joint by cap |q_i'(s)| / |d'(s)| bounds sd by cap / |d'(s)|,
-    so toppra cruises at the cap instead of the whole profile being slowed down afterwards.
+    so toppra cruises at the cap instead of the whole profile being slowed down afterwards. The
+    bounds are computed for the whole `grid` at once; toppra asks for them at its grid points.
     """
     if tcp_speed is None or distance is None:
         return toppra_constraint.JointVelocityConstraint(velocity)
     slope = np.abs(np.gradient(distance, s_way))
+    d_slope = np.maximum(np.interp(grid, s_way, slope), 1e-9)
+    capped = tcp_speed * np.abs(path(grid, 1)) / d_slope[:, None] + 1e-9
+    upper = np.minimum(velocity[:, 1][None, :], capped)
+    table: np.ndarray = np.stack((-upper, upper), axis=2)  # (N, nq, 2)
 
     def bounds(s: float) -> np.ndarray:
-        d_slope = max(float(np.interp(s, s_way, slope)), 1e-9)
-        capped = tcp_speed * np.abs(path(s, 1)) / d_slope + 1e-9
-        upper = np.minimum(velocity[:, 1], capped)
-        return np.column_stack((-upper, upper))
+        i = int(np.clip(np.searchsorted(grid, s), 0, len(grid) - 1))
+        if i > 0 and s - grid[i - 1] < grid[i] - s:
+            i -= 1
+        row: np.ndarray = table[i]
+        return row
 
     return toppra_constraint.JointVelocityConstraintVarying(bounds)
 

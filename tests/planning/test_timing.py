@@ -3,7 +3,13 @@ import itertools
 import numpy as np
 
 from prunebot.planning.robot import Robot
-from prunebot.planning.timing import Limits, rest_to_rest, through_waypoints, time_path
+from prunebot.planning.timing import (
+    Limits,
+    Reversed,
+    rest_to_rest,
+    through_waypoints,
+    time_path,
+)
 
 
 def _check(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, dt: float, limits: Limits) -> None:
@@ -59,6 +65,40 @@ def test_tcp_speed_cap_is_a_cruise_speed_not_a_uniform_slow_down(ur5: Robot) -> 
     # The TCP distance is joint 1's travel (0.4 m over 0.4 rad): its speed is the TCP's.
     tcp_speed = np.abs(np.gradient(capped.evaluate(t)[0][:, 0], t))
     assert np.max(tcp_speed) <= 0.05 * 1.01
+
+
+def test_a_reversed_line_runs_the_path_back_as_fast_as_toppra_times_it(ur5: Robot) -> None:
+    # The retreat is the approach reversed: with sign-symmetric limits, toppra's time-optimal
+    # profile of the reversed path is no faster than the reversed profile.
+    limits = Limits.of(ur5.limits)
+    waypoints = ur5.q_home + np.linspace(0, 1, 13)[:, None] ** 1.5 * np.array(
+        [0.2, 0.1, 0, 0.3, 0, 0]
+    )
+    distance = np.linspace(0, 0.12, 13) ** 1.2
+    forward = time_path(
+        waypoints, limits, dt=0.008, margin=0.95, tcp_distance=distance, tcp_speed=0.1
+    )
+    back = Reversed(forward)
+    reversed_distance = (distance[-1] - distance)[::-1]
+    toppra_back = time_path(
+        waypoints[::-1],
+        limits,
+        dt=0.008,
+        margin=0.95,
+        tcp_distance=reversed_distance,
+        tcp_speed=0.1,
+    )
+    assert back.duration == forward.duration
+    assert back.duration <= toppra_back.duration + 0.008 + 1e-9
+    dt = 0.001
+    t = np.arange(0.0, back.duration + dt / 2, dt)
+    q, qd, qdd = back.evaluate(t)
+    q_forward, qd_forward, qdd_forward = forward.evaluate(back.duration - t)
+    assert (
+        np.allclose(q, q_forward) and np.allclose(qd, -qd_forward) and np.allclose(qdd, qdd_forward)
+    )
+    assert np.allclose(q[0], waypoints[-1]) and np.allclose(q[-1], waypoints[0])
+    _check(q, qd, qdd, dt, limits)
 
 
 def test_ruckig_segments_join_with_continuous_velocity(ur5: Robot) -> None:

@@ -1,11 +1,15 @@
 """`CollisionChecker`: the robot + shear against the vine and trellis, and against itself, on coal.
 
 The robot's collision geometries are placed along a whole path at once (`geometry_placements`:
-batched forward kinematics of Pinocchio's model); coal tests each robot geometry
-against the obstacle pieces (`vine_obstacles`) whose world bounding boxes overlap the geometry's
-bounding box inflated by the clearance margin (a cheap numpy cull), and tests non-adjacent robot
-links against each other (links on the same joint or on a parent/child joint pair are skipped, and
-so are pairs already in contact at the home configuration, as a fixed allowed-collision list).
+batched forward kinematics of Pinocchio's model). The broad phase is numpy: the obstacle pieces
+(`vine_obstacles`, packed by `obstacle_set`) whose bounding spheres meet a geometry's bounding
+sphere, then whose spheres come within the clearance margin of the geometry's oriented bounding
+box. Coal tests the surviving pairs, and non-adjacent robot links against each other (links on the
+same joint or on a parent/child joint pair are skipped, and so are pairs already in contact at the
+home configuration, as a fixed allowed-collision list).
+
+`tool_collisions` checks the shear alone (the geometries rigid with the TCP) at TCP poses, with no
+arm configuration: what rules a cut pose out before any inverse kinematics.
 
 A contact closer than `margin` counts as a collision (coal's security margin).
 
@@ -26,10 +30,10 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
-from scipy.spatial import cKDTree
 
 from prunebot.errors import InvalidInputError
 from prunebot.planning.geometry_placements import GeometryPlacements
+from prunebot.planning.obstacle_set import ObstacleSet
 from prunebot.planning.robot import Robot
 from prunebot.planning.vine_obstacles import ObstaclePiece, VineObstacles, mesh_piece
 
@@ -41,47 +45,6 @@ DEFAULT_JAW_GEOMETRIES = ("shear_blade", "shear_anvil")
 _SELF = 2
 """The test kind of a robot-robot pair (kinds 0 and 1: the scene, the exception zone's set)."""
 _NO_TESTS = np.zeros((0, 4), dtype=np.int64)
-
-
-@dataclass(frozen=True)
-class ObstacleSet:
-    """Obstacle pieces packed for culling: bounding boxes as arrays, coal objects in a list."""
-
-    pieces: tuple[ObstaclePiece, ...]
-    aabb_min: np.ndarray
-    aabb_max: np.ndarray
-    centre: np.ndarray
-    bounding_radius: np.ndarray
-    transforms: tuple[coal.Transform3s, ...]
-    tree: cKDTree | None
-
-    def near(self, centres: np.ndarray, radii: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(query, piece) index pairs whose bounding spheres come within `radii` of `centres`."""
-        if self.tree is None:
-            empty = np.zeros(0, dtype=np.int64)
-            return empty, empty.copy()
-        lists = self.tree.query_ball_point(centres, radii + float(self.bounding_radius.max()))
-        sizes = [len(found) for found in lists]
-        queries = np.repeat(np.arange(len(lists)), sizes)
-        pieces = np.fromiter((k for found in lists for k in found), dtype=np.int64)
-        return queries, pieces
-
-    @classmethod
-    def of(cls, pieces: tuple[ObstaclePiece, ...], T_world_base: pin.SE3) -> ObstacleSet:
-        """Pack `pieces` (base frame) into the world frame the robot's geometry lives in."""
-        if not pieces:
-            empty = np.zeros((0, 3))
-            return cls((), empty, empty.copy(), empty.copy(), np.zeros(0), (), None)
-        lo = np.array([p.aabb_min for p in pieces])
-        hi = np.array([p.aabb_max for p in pieces])
-        R, t = T_world_base.rotation, T_world_base.translation
-        centre = ((lo + hi) / 2.0) @ R.T + t
-        half = ((hi - lo) / 2.0) @ np.abs(R).T
-        placements = [T_world_base * p.T_base_piece for p in pieces]
-        transforms = tuple(coal.Transform3s(T.rotation, T.translation) for T in placements)
-        radius = np.linalg.norm(half, axis=1)
-        tree = cKDTree(centre)
-        return cls(pieces, centre - half, centre + half, centre, radius, transforms, tree)
 
 
 @dataclass(frozen=True)
@@ -182,29 +145,32 @@ class CollisionChecker:
         self.checks += len(path)
         rotations, translations = self._placements.along(path)
         scenes = self._scene_rows(zone)
-        found = [
-            self._scene_candidates(rotations, translations, scene, rows, kind)
-            for kind, (scene, rows) in enumerate(scenes)
-        ]
-        found.append(self._self_candidates(rotations, translations))
-        tests = np.concatenate(found)
-        tests = tests[np.lexsort(tests.T[::-1])]  # by configuration, then kind, i, j
-        placed: dict[tuple[int, int], coal.Transform3s] = {}
+        found = self._contacts(rotations, translations, scenes, with_self=True, first_only=True)
+        return found[0] if found else None
 
-        def transform(k: int, i: int) -> coal.Transform3s:
-            if (k, i) not in placed:
-                placed[k, i] = coal.Transform3s(rotations[k, i], translations[k, i])
-            return placed[k, i]
+    def tool_collisions(
+        self, T_base_tcp: list[pin.SE3], zone: ExceptionZone | None = None
+    ) -> np.ndarray:
+        """Whether the geometries rigid with the TCP hit the scene at each TCP pose, (K,) bool.
 
-        for k, kind, i, j in tests.tolist():
-            if kind == _SELF:
-                g2, T2, other = self._geometries[j], transform(k, j), self._names[j]
-            else:
-                scene = scenes[kind][0]
-                g2, T2, other = scene.pieces[j].geometry, scene.transforms[j], scene.pieces[j].name
-            if self._collide(self._geometries[i], transform(k, i), g2, T2):
-                return k, Contact(self._names[i], other)
-        return None
+        Only the tool and the last link are placed (`GeometryPlacements.at_tcp`), with no arm
+        configuration: a collision here is one at every configuration holding the TCP at that
+        pose, so it rules a pose out before any inverse kinematics. Self-collision is not
+        checked (that needs the arm).
+        """
+        world = [self.robot.T_world_base * T for T in T_base_tcp]
+        rotations, translations = self._placements.at_tcp(
+            np.array([T.rotation for T in world]).reshape(-1, 3, 3),
+            np.array([T.translation for T in world]).reshape(-1, 3),
+        )
+        rigid = self._placements.rigid_with_tcp
+        scenes = [(scene, rows[np.isin(rows, rigid)]) for scene, rows in self._scene_rows(zone)]
+        hit = np.zeros(len(world), dtype=bool)
+        for k, _ in self._contacts(
+            rotations, translations, scenes, with_self=False, first_only=False
+        ):
+            hit[k] = True
+        return hit
 
     def min_distance(self, q: np.ndarray, zone: ExceptionZone | None = None) -> float:
         """Smallest distance [m] between the robot and the scene at `q` (negative: penetration).
@@ -241,18 +207,23 @@ class CollisionChecker:
         self, *, target_id: str, p_base_cut: np.ndarray, radius: float, cane_id: str | None
     ) -> ExceptionZone:
         """The exception zone of a cut: the jaws' obstacle set with the cut's neighbourhood out."""
-        kept: list[ObstaclePiece] = []
+        scene = self._obstacles
+        p_world = self.robot.T_world_base.act(np.asarray(p_base_cut, dtype=float))
+        reach = np.linalg.norm(scene.centre - p_world, axis=1) - scene.bounding_radius
+        keep = np.ones(len(scene.pieces), dtype=bool)
+        cropped: list[ObstaclePiece] = []
         exempt: list[str] = []
-        for piece in self.obstacles.pieces:
+        for index in np.flatnonzero(reach < radius):
+            piece = scene.pieces[int(index)]
             if not _may_exempt(piece, p_base_cut, radius, cane_id):
-                kept.append(piece)
                 continue
+            keep[index] = False
             exempt.append(piece.name)
             if piece.faces is not None:
-                cropped = _crop_mesh(piece, p_base_cut, radius)
-                if cropped is not None:
-                    kept.append(cropped)
-        jaw_obstacles = ObstacleSet.of(tuple(kept), self.robot.T_world_base)
+                kept_part = _crop_mesh(piece, p_base_cut, radius)
+                if kept_part is not None:
+                    cropped.append(kept_part)
+        jaw_obstacles = scene.subset(np.flatnonzero(keep), tuple(cropped))
         return ExceptionZone(
             target_id=target_id,
             p_base_cut=np.asarray(p_base_cut, dtype=float),
@@ -282,6 +253,50 @@ class CollisionChecker:
         centre = np.matmul(rotations, local_centre)[:, :, 0] + translations
         half = np.matmul(np.abs(rotations), local_half)[:, :, 0] + self.margin
         return centre - half, centre + half
+
+    def _contacts(
+        self,
+        rotations: np.ndarray,
+        translations: np.ndarray,
+        scenes: list[tuple[ObstacleSet, np.ndarray]],
+        *,
+        with_self: bool,
+        first_only: bool,
+    ) -> list[tuple[int, Contact]]:
+        """Contacts among placements (K, G): the first one, or the first of each configuration.
+
+        The pairs that survive the cull are tested with coal in path order; `with_self` also
+        tests the robot against itself (placements of the whole arm).
+        """
+        found = [
+            self._scene_candidates(rotations, translations, scene, rows, kind)
+            for kind, (scene, rows) in enumerate(scenes)
+        ]
+        if with_self:
+            found.append(self._self_candidates(rotations, translations))
+        tests = np.concatenate(found)
+        tests = tests[np.lexsort(tests.T[::-1])]  # by configuration, then kind, i, j
+        placed: dict[tuple[int, int], coal.Transform3s] = {}
+
+        def transform(k: int, i: int) -> coal.Transform3s:
+            if (k, i) not in placed:
+                placed[k, i] = coal.Transform3s(rotations[k, i], translations[k, i])
+            return placed[k, i]
+
+        contacts: list[tuple[int, Contact]] = []
+        for k, kind, i, j in tests.tolist():
+            if contacts and contacts[-1][0] == k:
+                continue
+            if kind == _SELF:
+                g2, T2, other = self._geometries[j], transform(k, j), self._names[j]
+            else:
+                scene = scenes[kind][0]
+                g2, T2, other = scene.pieces[j].geometry, scene.transforms[j], scene.pieces[j].name
+            if self._collide(self._geometries[i], transform(k, i), g2, T2):
+                contacts.append((k, Contact(self._names[i], other)))
+                if first_only:
+                    break
+        return contacts
 
     def _scene_rows(self, zone: ExceptionZone | None) -> list[tuple[ObstacleSet, np.ndarray]]:
         """Which robot geometries are checked against which obstacle set."""

@@ -1,18 +1,23 @@
 """Cut candidates: the ways one target can be cut (roll variant x IK branch), each checked.
 
 For a target, each roll variant of the cut pose (the pose itself and, on a roll-symmetric shear,
-the pose turned by pi about the approach axis) is solved for distinct IK branches
-(`QPInverseKinematics.solve_branches`, approach within the cone). When none of them gives a
-candidate (often the shear's body meets a neighbouring cane, or the approach line does), the
-approach is swung about the cane axis (the measured cane direction) by +-each `approach_swing_deg`,
-until a swing gives a candidate: the blade plane stays square to the cane and the cut point stays
-put; only the side the shear comes from changes. A target out of reach (no IK solution at all for
-the requested approach) is not swung. For each branch the realised cut
-pose (its forward kinematics) defines the approach line: the TCP is tracked by differential IK from
-the cut back to the pre-cut pose `standoff` metres back along the realised approach axis; the
-approach is that path reversed and the retreat is the path itself. A candidate is kept when the cut,
-the pre-cut (against the whole scene) and the densified approach path (with the cut's exception
-zone) are collision-free. A target without candidates gets the reason of its most common rejection.
+the pose turned by pi about the approach axis) is first checked for the shear alone: the shear and
+the last link, held at the cut pose and along its approach line, against the vine with the cut's
+exception zone (no arm configuration needed). A pose the shear does not fit is tilted within the
+approach cone (about the cane axis first); a variant that fits nowhere is rejected without any
+inverse kinematics. A fitting pose is solved for distinct IK branches
+(`QPInverseKinematics.solve_branches`: within the cone for the requested pose, exactly for a
+tilted one). When no variant gives a candidate (often the shear's body meets a neighbouring cane,
+or the approach line does), the approach is swung about the cane axis (the measured cane
+direction) by +-each `approach_swing_deg`, until a swing gives a candidate: the blade plane stays
+square to the cane and the cut point stays put; only the side the shear comes from changes. A
+target out of reach (no IK solution at all for the requested approach) is not swung. For each
+branch the realised cut pose (its forward kinematics) defines the approach line: the TCP is tracked
+by differential IK from the cut back to the pre-cut pose `standoff` metres back along the realised
+approach axis; the approach is that path reversed and the retreat is the path itself. A candidate
+is kept when the cut, the pre-cut (against the whole scene) and the densified approach path (with
+the cut's exception zone) are collision-free with the whole robot. A target without candidates
+gets the reason of its most common rejection.
 """
 
 from __future__ import annotations
@@ -126,17 +131,19 @@ class CandidateGenerator:
         self.exception_radius = exception_radius
         self.check_step = check_step
         base = ik_settings or IKSettings()
-        self._branch_ik = QPInverseKinematics(
-            robot,
-            base.model_copy(
-                update={
-                    "allow_roll_flip": False,
-                    "approach_cone_deg": settings.approach_cone_deg,
-                    "time_budget": settings.ik_time_budget,
-                    "random_seed": settings.random_seed,
-                }
-            ),
-        )
+
+        def solver(cone_deg: float) -> QPInverseKinematics:
+            update = {
+                "allow_roll_flip": False,
+                "approach_cone_deg": cone_deg,
+                "time_budget": settings.ik_time_budget,
+                "random_seed": settings.random_seed,
+            }
+            return QPInverseKinematics(robot, base.model_copy(update=update))
+
+        self._branch_ik = solver(settings.approach_cone_deg)
+        self._exact_ik = solver(0.0)
+        self._tilts = _tilts(float(np.radians(settings.approach_cone_deg)))
 
     def for_target(self, target: CutTarget, q_seed: np.ndarray) -> TargetCandidates:
         """Every checked candidate of `target` (up to `max_candidates`)."""
@@ -180,9 +187,12 @@ class CandidateGenerator:
         """The checked candidates of one approach direction (roll variants x IK branches)."""
         found = []
         for flipped, T_variant in self._variants(T_base_cut):
-            branches = self._branch_ik.solve_branches(
-                T_variant, q_seed, n_solutions=self.settings.branches
-            )
+            T_free, blocked = self._shear_fit(T_variant, zone)
+            if T_free is None:
+                rejections[blocked] += 1
+                continue
+            solver = self._branch_ik if T_free is T_variant else self._exact_ik
+            branches = solver.solve_branches(T_free, q_seed, n_solutions=self.settings.branches)
             if not branches.solutions:
                 rejections["no IK solution"] += 1
             for index, solution in enumerate(branches.solutions):
@@ -195,6 +205,39 @@ class CandidateGenerator:
                     continue
                 found.append(candidate)
         return found
+
+    def _shear_fit(self, T_base_cut: pin.SE3, zone: ExceptionZone) -> tuple[pin.SE3 | None, str]:
+        """A cut pose the shear fits at: `T_base_cut`, else a tilt within the approach cone.
+
+        The shear and the last link are held at the pose and along its approach line, against
+        the vine with the cut's exception zone (`CollisionChecker.tool_collisions`): a hit rules
+        the pose out for every arm configuration. When the requested pose is hit, tilts of its
+        approach within the cone are tried (`_tilts`, about the cane axis first), and the first
+        one that fits is solved exactly. None, with the requested pose's rejection, when none
+        fits: no inverse kinematics is spent on it.
+        """
+        poses = [T_base_cut] + [
+            pin.SE3(T_base_cut.rotation @ tilt, T_base_cut.translation) for tilt in self._tilts
+        ]
+        at_cut = self.checker.tool_collisions(poses[:1], zone)
+        if at_cut[0]:
+            at_cut = np.concatenate((at_cut, self.checker.tool_collisions(poses[1:], zone)))
+        for pose, hit in zip(poses, at_cut, strict=False):
+            if not hit and not np.any(self.checker.tool_collisions(self._line(pose), zone)):
+                return pose, ""
+        return None, "shear collision at the cut" if at_cut[
+            0
+        ] else "shear collision on the approach"
+
+    def _line(self, T_base_cut: pin.SE3) -> list[pin.SE3]:
+        """TCP poses of the approach line, from `waypoint_spacing` to `standoff` back along -z."""
+        s = self.settings
+        z = T_base_cut.rotation[:, 2]
+        count = max(1, int(np.ceil(s.standoff / s.waypoint_spacing)))
+        return [
+            pin.SE3(T_base_cut.rotation, T_base_cut.translation - d * z)
+            for d in np.linspace(0.0, s.standoff, count + 1)[1:]
+        ]
 
     def _variants(self, T_base_cut: pin.SE3) -> list[tuple[bool, pin.SE3]]:
         variants = [(False, T_base_cut)]
@@ -250,6 +293,22 @@ class CandidateGenerator:
             approach_swing=swing,
         )
         return candidate, ""
+
+
+def _tilts(cone: float) -> list[np.ndarray]:
+    """Rotations (3, 3) in the cut frame tilting its approach (z) within a cone of `cone` [rad].
+
+    Half and 95 % of the cone, each about the cut frame's y axis (the cane: the blade stays
+    square) both ways first, then the diagonals, then about x.
+    """
+    if cone <= 0.0:
+        return []
+    azimuths = np.radians([90.0, 270.0, 45.0, 135.0, 225.0, 315.0, 0.0, 180.0])
+    return [
+        pin.AngleAxis(angle, np.array([np.cos(a), np.sin(a), 0.0])).matrix()
+        for angle in (0.5 * cone, 0.95 * cone)
+        for a in azimuths
+    ]
 
 
 def _swung(target: CutTarget, swing: float) -> pin.SE3:

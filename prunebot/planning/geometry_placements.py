@@ -10,6 +10,9 @@ forward kinematics batched over every configuration of a path with numpy:
 
 Other joint types fall back to Pinocchio, configuration by configuration. Placements are in
 Pinocchio's world frame (the frame `Robot.T_world_base` maps the base frame into).
+
+`at_tcp` places only the geometries rigid with the TCP (the tool and the last link) at given TCP
+poses, with no configuration at all: what the shear occupies wherever the arm holds it there.
 """
 
 from __future__ import annotations
@@ -40,6 +43,12 @@ class GeometryPlacements:
         self._geometry_R = np.array([obj.placement.rotation for obj in objects])
         self._geometry_t = np.array([obj.placement.translation for obj in objects])
         self.batched = all(m is not None for m in self._motions[1:])
+        tcp = model.frames[robot.tcp_frame_id]
+        self.rigid_with_tcp = np.flatnonzero(self._geometry_joint == tcp.parentJoint)
+        T_tcp_joint = tcp.placement.inverse()
+        local = [T_tcp_joint * objects[int(i)].placement for i in self.rigid_with_tcp]
+        self._tcp_R = np.array([M.rotation for M in local]).reshape(-1, 3, 3)
+        self._tcp_t = np.array([M.translation for M in local]).reshape(-1, 3)
         self._data = model.createData()
         self._geometry_data = robot.collision_data()
 
@@ -74,6 +83,24 @@ class GeometryPlacements:
         t_parent = t_joint[self._geometry_joint].transpose(1, 0, 2)
         rotations = R_parent @ self._geometry_R
         translations = t_parent + np.einsum("kgab,gb->kga", R_parent, self._geometry_t)
+        return rotations, translations
+
+    def at_tcp(
+        self, R_world_tcp: np.ndarray, t_world_tcp: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Placements (K, G, 3, 3), (K, G, 3) of the `rigid_with_tcp` geometries at TCP poses.
+
+        `R_world_tcp` (K, 3, 3) and `t_world_tcp` (K, 3) are TCP poses in the world frame; the
+        rows of the other geometries are left as identity placements at the origin.
+        """
+        K = len(R_world_tcp)
+        rotations = np.tile(np.eye(3), (K, self.count, 1, 1))
+        translations = np.zeros((K, self.count, 3))
+        rows = self.rigid_with_tcp
+        rotations[:, rows] = R_world_tcp[:, None] @ self._tcp_R[None]
+        translations[:, rows] = t_world_tcp[:, None] + np.einsum(
+            "kab,gb->kga", R_world_tcp, self._tcp_t
+        )
         return rotations, translations
 
     def _one_by_one(self, path: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

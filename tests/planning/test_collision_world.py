@@ -1,6 +1,7 @@
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from prunebot.errors import ObstacleFileError
@@ -82,3 +83,31 @@ def test_bad_obstacle_files(tmp_path: Path) -> None:
     desc.write_text("version: 1\nvine: {canes: [{id: a, radius: -1, points: [[0,0,0],[0,0,1]]}]}\n")
     with pytest.raises(ObstacleFileError, match="radius"):
         VineObstacles.from_file(desc)
+
+
+def test_the_shear_alone_is_checked_at_tcp_poses(ur5: Robot) -> None:
+    T = ur5.tcp_pose(ur5.q_home)
+    body = T.translation - 0.12 * T.rotation[:, 2]
+    pieces = cane_pieces(
+        [body - np.array([0, 0, 0.1]), body + np.array([0, 0, 0.1])],
+        radius=0.004,
+        cane_id="c",
+        max_length=0.02,
+    )
+    checker = CollisionChecker(ur5, VineObstacles(tuple(pieces)))
+    aside = pin.SE3(T.rotation, T.translation + np.array([0.0, 0.3, 0.0]))
+    hit = checker.tool_collisions([T, aside, T])
+    assert hit.tolist() == [True, False, True]
+    # Whatever the arm does, a configuration holding the TCP there collides as well.
+    assert checker.in_collision(ur5.q_home)
+    # The shear's own geometries are the ones checked: a cane across the upper arm is not seen.
+    elbow = ur5.frame_pose(ur5.q_home, ur5.frame_id("forearm_link")).translation
+    arm_cane = cane_pieces(
+        [elbow - np.array([0.2, 0, 0]), elbow + np.array([0.2, 0, 0])],
+        radius=0.01,
+        cane_id="a",
+        max_length=0.02,
+    )
+    arm_only = CollisionChecker(ur5, VineObstacles(tuple(arm_cane)))
+    assert arm_only.in_collision(ur5.q_home)
+    assert not arm_only.tool_collisions([T]).any()

@@ -57,6 +57,7 @@ def test_a_blocked_approach_is_swung_about_the_cane_axis(ur5: Robot) -> None:
         assert abs(T.rotation[:, 1] @ CANE_AXIS) > np.cos(np.radians(10.0))
         swung = np.degrees(np.arccos(np.clip(T.rotation[:, 2] @ APPROACH, -1.0, 1.0)))
         assert 15.0 <= swung <= 35.0
+        assert candidate.approach_tilt <= np.radians(10.0) + 1e-6  # within the approach cone
 
 
 def test_a_free_approach_is_not_swung(ur5: Robot) -> None:
@@ -93,3 +94,29 @@ def test_a_swing_keeps_the_blade_as_square_to_a_leaning_cane(ur5: Robot) -> None
     # Cane vs approach as before (70 deg), and the cane in the y-z plane: no roll error.
     assert np.degrees(np.arccos(leaning @ R[:, 2])) == pytest.approx(110.0, abs=1e-6)
     assert abs(leaning @ R[:, 0]) < 1e-9
+
+
+def test_a_shear_that_fits_nowhere_costs_no_inverse_kinematics(
+    ur5: Robot, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # A thick post through the cut point, not exemptible: the shear hits it at every swing.
+    post = capsule_pieces(
+        CUT_POINT - 0.2 * CANE_AXIS,
+        CUT_POINT + 0.2 * CANE_AXIS,
+        radius=0.03,
+        max_length=0.05,
+        name="trellis/post",
+        exemptible=False,
+    )
+    generator = _generator(ur5, VineObstacles(tuple(post)), (25.0, 50.0))
+
+    def no_ik(*args: object, **kwargs: object) -> object:
+        raise AssertionError("inverse kinematics was run")
+
+    monkeypatch.setattr(generator._branch_ik, "solve_branches", no_ik)
+    monkeypatch.setattr(generator._exact_ik, "solve_branches", no_ik)
+    target = CutTarget("cut", cut_pose(CUT_POINT, APPROACH, CANE_AXIS), cane_id="target")
+    found = generator.for_target(target, ur5.q_home)
+    assert not found.candidates
+    assert found.reason is not None and "shear collision at the cut" in found.reason
+    assert sum(found.rejections.values()) == 10  # 5 approaches x 2 roll variants

@@ -444,6 +444,9 @@ def _vector3(values: Sequence[float], what: str) -> np.ndarray:
     return array
 
 
+_Z = np.array([0.0, 0.0, 1.0])
+
+
 def _capsule(
     a: np.ndarray, b: np.ndarray, radius: float, name: str, exemptible: bool, cane_id: str | None
 ) -> ObstaclePiece:
@@ -464,11 +467,9 @@ def _capsule(
 
 
 def _rotation_z_to(direction: np.ndarray) -> np.ndarray:
-    """A rotation whose z axis is the unit `direction`."""
-    helper = np.array([1.0, 0.0, 0.0]) if abs(direction[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, direction)
-    x /= np.linalg.norm(x)
-    return np.column_stack((x, np.cross(direction, x), direction))
+    """A rotation whose z axis is the unit `direction` (the shortest turn from the base z)."""
+    rotation: np.ndarray = pin.Quaternion.FromTwoVectors(_Z, direction).matrix()
+    return rotation
 
 
 def _point_segment_distance(p: np.ndarray, segment: np.ndarray) -> float:

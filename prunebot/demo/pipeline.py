@@ -322,10 +322,10 @@ def _run_station(
     started = time.perf_counter()
     settings = station_sim_settings(sim_settings, offset)
     T_base_row = pose_matrix(settings.scene.T_base_row)
-    scene_dir = _simulate(seed, robot, settings, folder / "scene", console)
-    segmentation = _segment(scene_dir, weights, folder)
     exclude = _planned_earlier(earlier, T_base_row, options.same_cut_distance_m)
-    planned = _plan(scene_dir, segmentation, options, folder / "plan", console, exclude=exclude)
+    scene_dir, planned = plan_station(
+        seed, robot, settings, options, folder, console, weights=weights, exclude=exclude
+    )
     report = _validate(folder / "plan", scene_dir, options, folder / "validation", console)
     view = _summary(seed, robot, scene_dir, planned, report, time.perf_counter() - started)
     truth = _true_cuts(scene_dir)
@@ -350,6 +350,30 @@ def _run_station(
     )
     done = [_EarlierCut(k, c.cut_id, np.array(c.p_row)) for c in cuts]
     return _StationRun(station, done, truth)
+
+
+def plan_station(
+    seed: int,
+    robot: str,
+    settings: SimSettings,
+    options: DemoOptions,
+    folder: Path,
+    console: Console,
+    *,
+    weights: Path | None = None,
+    exclude: Callable[[CutTarget], str | None] | None = None,
+) -> tuple[Path, PlannedVine]:
+    """Simulate the vine as seen from one station, segment it and plan it, as the demo does.
+
+    `settings` place the base (`station_sim_settings`). Writes `folder/scene` (the capture),
+    `folder/segmentation.json` (only with network `weights`; else the scene's degraded instances
+    are perceived) and `folder/plan`; `exclude` leaves targets out of the plan. Returns the scene
+    folder and the plan.
+    """
+    scene_dir = _simulate(seed, robot, settings, folder / "scene", console)
+    segmentation = _segment(scene_dir, weights, folder)
+    planned = _plan(scene_dir, segmentation, options, folder / "plan", console, exclude=exclude)
+    return scene_dir, planned
 
 
 PLANNED_EARLIER = "planned at station"

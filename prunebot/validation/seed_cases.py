@@ -1,8 +1,9 @@
 """Seed cases of a batch: one simulated vine per seed, segmented, perceived and planned.
 
-A seed case is made in the worker the way `prunebot demo` makes its scene and plan (the demo
-pipeline's steps: simulate and write the scene, take the degraded instances as the segmentation,
-perceive, localise and plan), into `OUT/seed_<n>/scene` and `OUT/seed_<n>/plan`, without media;
+A seed case is made in the worker the way `prunebot demo` makes its scene and plan at the centre
+station (`demo.pipeline.plan_station`: simulate and write the scene, take the degraded instances as
+the segmentation, perceive, localise and plan), into `OUT/seed_<n>/scene` and `OUT/seed_<n>/plan`,
+without media;
 it is then validated like a case folder. The plan's cane ids come from perception, so seed cases
 match plan cuts to true cuts by distance (`cut.match_by: distance`), as the demo does.
 
@@ -97,15 +98,13 @@ def generate_case(case: SeedCase, case_dir: Path) -> None:
     """Write `case_dir/scene` and `case_dir/plan` for the seed (earlier ones are replaced)."""
     from rich.console import Console
 
-    from prunebot.demo.pipeline import _plan, _segment, _simulate
+    from prunebot.demo.pipeline import plan_station
 
     console = Console(quiet=True)
     for stale in (case_dir / "scene", case_dir / "plan"):
         if stale.is_dir():
             shutil.rmtree(stale)
-    scene_dir = _simulate(case.seed, case.robot, case.sim_settings, case_dir / "scene", console)
-    segmentation = _segment(scene_dir, None, case_dir)
-    _plan(scene_dir, segmentation, case.options, case_dir / "plan", console)
+    plan_station(case.seed, case.robot, case.sim_settings, case.options, case_dir, console)
 
 
 def seed_case_settings(settings: ValidationSettings) -> ValidationSettings:

@@ -41,16 +41,22 @@ def test_exception_zone_lets_only_the_jaws_touch_the_target_cane(ur5: Robot) -> 
     assert checker.min_distance(ur5.q_home) > 0.0
 
 
-def test_body_is_never_exempt(ur5: Robot) -> None:
-    p = ur5.tcp_pose(ur5.q_home)
-    body = p.translation - 0.12 * p.rotation[:, 2]  # inside the shear body
+def _cane_through_the_body(robot: Robot) -> tuple[VineObstacles, np.ndarray]:
+    """A vertical cane through the shear body at home (0.12 m behind the TCP)."""
+    T = robot.tcp_pose(robot.q_home)
+    body = T.translation - 0.12 * T.rotation[:, 2]
     pieces = cane_pieces(
         [body - np.array([0, 0, 0.1]), body + np.array([0, 0, 0.1])],
         radius=0.004,
         cane_id="c",
         max_length=0.02,
     )
-    checker = CollisionChecker(ur5, VineObstacles(tuple(pieces)))
+    return VineObstacles(tuple(pieces)), body
+
+
+def test_body_is_never_exempt(ur5: Robot) -> None:
+    obstacles, body = _cane_through_the_body(ur5)
+    checker = CollisionChecker(ur5, obstacles)
     zone = checker.exception_zone(target_id="t", p_base_cut=body, radius=0.05, cane_id="c")
     contact = checker.contact(ur5.q_home, zone)
     assert contact is not None and contact.robot_geometry.startswith("shear_body")
@@ -87,14 +93,7 @@ def test_bad_obstacle_files(tmp_path: Path) -> None:
 
 def test_the_shear_alone_is_checked_at_tcp_poses(ur5: Robot) -> None:
     T = ur5.tcp_pose(ur5.q_home)
-    body = T.translation - 0.12 * T.rotation[:, 2]
-    pieces = cane_pieces(
-        [body - np.array([0, 0, 0.1]), body + np.array([0, 0, 0.1])],
-        radius=0.004,
-        cane_id="c",
-        max_length=0.02,
-    )
-    checker = CollisionChecker(ur5, VineObstacles(tuple(pieces)))
+    checker = CollisionChecker(ur5, _cane_through_the_body(ur5)[0])
     aside = pin.SE3(T.rotation, T.translation + np.array([0.0, 0.3, 0.0]))
     hit = checker.tool_collisions([T, aside, T])
     assert hit.tolist() == [True, False, True]

@@ -211,23 +211,28 @@ class CandidateGenerator:
 
         The shear and the last link are held at the pose and along its approach line, against
         the vine with the cut's exception zone (`CollisionChecker.tool_collisions`): a hit rules
-        the pose out for every arm configuration. When the requested pose is hit, tilts of its
-        approach within the cone are tried (`_tilts`, about the cane axis first), and the first
-        one that fits is solved exactly. None, with the requested pose's rejection, when none
-        fits: no inverse kinematics is spent on it.
+        the pose out for every arm configuration. When the shear hits at the requested pose
+        itself, tilts of the approach within the cone are tried (`_tilts`, about the cane axis
+        first), and the first one that fits at the cut and along its line is solved exactly (a
+        tilt rarely clears a line the requested pose's is blocked on: not tried). None, with the
+        requested pose's rejection, when nothing fits: no inverse kinematics is spent on it.
         """
-        poses = [T_base_cut] + [
+        if not self.checker.tool_collisions([T_base_cut], zone)[0]:
+            if self._line_blocked(T_base_cut, zone):
+                return None, "shear collision on the approach"
+            return T_base_cut, ""
+        tilted = [
             pin.SE3(T_base_cut.rotation @ tilt, T_base_cut.translation) for tilt in self._tilts
         ]
-        at_cut = self.checker.tool_collisions(poses[:1], zone)
-        if at_cut[0]:
-            at_cut = np.concatenate((at_cut, self.checker.tool_collisions(poses[1:], zone)))
-        for pose, hit in zip(poses, at_cut, strict=False):
-            if not hit and not np.any(self.checker.tool_collisions(self._line(pose), zone)):
+        hits = self.checker.tool_collisions(tilted, zone) if tilted else np.zeros(0, dtype=bool)
+        for pose, hit in zip(tilted, hits, strict=True):
+            if not hit and not self._line_blocked(pose, zone):
                 return pose, ""
-        return None, "shear collision at the cut" if at_cut[
-            0
-        ] else "shear collision on the approach"
+        return None, "shear collision at the cut"
+
+    def _line_blocked(self, T_base_cut: pin.SE3, zone: ExceptionZone) -> bool:
+        """Whether the shear hits the vine anywhere on the approach line of `T_base_cut`."""
+        return bool(np.any(self.checker.tool_collisions(self._line(T_base_cut), zone)))
 
     def _line(self, T_base_cut: pin.SE3) -> list[pin.SE3]:
         """TCP poses of the approach line, from `waypoint_spacing` to `standoff` back along -z."""
@@ -298,8 +303,8 @@ class CandidateGenerator:
 def _tilts(cone: float) -> list[np.ndarray]:
     """Rotations (3, 3) in the cut frame tilting its approach (z) within a cone of `cone` [rad].
 
-    Half and 95 % of the cone, each about the cut frame's y axis (the cane: the blade stays
-    square) both ways first, then the diagonals, then about x.
+    Half and 95 % of the cone, each about the cut frame's y axis (the blade-plane normal, along
+    the cane: the blade stays square) both ways first, then the diagonals, then about x.
     """
     if cone <= 0.0:
         return []

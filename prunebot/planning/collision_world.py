@@ -105,8 +105,6 @@ class CollisionChecker:
         self.obstacles = obstacles or VineObstacles()
         self.margin = margin
         self.checks = 0
-        self._data = robot.model.createData()
-        self._geometry_data = robot.collision_data()
         self._placements = GeometryPlacements(robot)
         objects = robot.collision_model.geometryObjects
         self._geometries = [
@@ -178,8 +176,8 @@ class CollisionChecker:
         Pieces whose bounding boxes are more than 0.5 m from a robot geometry's contribute that
         box gap as a lower bound; inf for an empty scene.
         """
-        placements = self._place(q)
-        lo, hi = self._world_boxes(*_frames(placements))
+        rotations, translations, placements = self._placed_at(q)
+        lo, hi = self._world_boxes(rotations, translations)
         best = np.inf
         request, result = coal.DistanceRequest(), coal.DistanceResult()
         for scene, rows in self._scene_rows(zone):
@@ -235,13 +233,13 @@ class CollisionChecker:
 
     # -- internals ------------------------------------------------------------------------------
 
-    def _place(self, q: np.ndarray) -> list[pin.SE3]:
-        model = self.robot.model
-        pin.framesForwardKinematics(model, self._data, q)
-        pin.updateGeometryPlacements(
-            model, self._data, self.robot.collision_model, self._geometry_data
-        )
-        return [placement.copy() for placement in self._geometry_data.oMg]
+    def _placed_at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, list[coal.Transform3s]]:
+        """Rotations (G, 3, 3), translations (G, 3) and coal placements of the geometries at q."""
+        rotations, translations = self._placements.along(q)
+        transforms = [
+            coal.Transform3s(R, t) for R, t in zip(rotations[0], translations[0], strict=True)
+        ]
+        return rotations[0], translations[0], transforms
 
     def _world_boxes(
         self, rotations: np.ndarray, translations: np.ndarray
@@ -369,7 +367,7 @@ class CollisionChecker:
                 if a == b or parents[a] == b or parents[b] == a:
                     continue
                 pairs.append((i, j))
-        placements = self._place(self.robot.q_home)
+        _, _, placements = self._placed_at(self.robot.q_home)
         allowed = []
         for i, j in pairs:
             if self._collide(
@@ -391,14 +389,6 @@ def _convex_hull(geometry: object) -> object:
         return geometry
     geometry.buildConvexRepresentation(False)
     return geometry.convex
-
-
-def _frames(placements: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
-    """Rotations (G, 3, 3) and translations (G, 3) of placements."""
-    return (
-        np.array([p.rotation for p in placements]),
-        np.array([p.translation for p in placements]),
-    )
 
 
 def _local_boxes(geometries: list[object]) -> tuple[np.ndarray, np.ndarray]:

@@ -71,6 +71,27 @@ class TriMesh:
         """Write the mesh as an OBJ file."""
         path.write_text(self.to_obj(name=name), encoding="utf-8")
 
+    def write_render_obj(self, path: Path) -> None:
+        """Write `render_arrays` as OBJ (`v`, `vt`, `vn`, `f v/vt/vn`; 9 significant digits).
+
+        What a renderer loads from a file: one uv and one smooth normal per vertex.
+        """
+        vertices, indices, uvs, normals = self.render_arrays()
+        corners = np.repeat(indices.reshape(-1, 3) + 1, 3, axis=1)
+        faces = ("f %d/%d/%d %d/%d/%d %d/%d/%d\n" * len(corners)) % tuple(corners.ravel().tolist())
+        text = _obj_rows("v", vertices) + _obj_rows("vt", uvs) + _obj_rows("vn", normals) + faces
+        path.write_text(text, encoding="ascii")
+
+    def write_stl(self, path: Path) -> None:
+        """Write the triangles as a binary STL file (normals left zero: loaders recompute)."""
+        record = np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
+        data = np.zeros(self.n_faces, dtype=record)
+        data["corners"] = self.vertices[self.faces]
+        with path.open("wb") as out:
+            out.write(b"prunebot vine mesh".ljust(80, b" "))
+            out.write(np.uint32(self.n_faces).tobytes())
+            out.write(data.tobytes())
+
     def vertex_normals(self) -> FloatArray:
         """Area-weighted unit normals per vertex, shape (n, 3)."""
         a, b, c = (self.vertices[self.faces[:, k]] for k in range(3))
@@ -99,6 +120,14 @@ class TriMesh:
             self.uvs[uv],
             normals[vertex],
         )
+
+
+def _obj_rows(tag: str, values: FloatArray) -> str:
+    """OBJ lines `tag x y [z]` for each row of `values` (9 significant digits)."""
+    rows = np.asarray(values, dtype=float)
+    line = tag + " %.9g" * rows.shape[1] + "\n"
+    text: str = (line * len(rows)) % tuple(rows.ravel().tolist())
+    return text
 
 
 def concatenate(meshes: Sequence[TriMesh]) -> TriMesh:

@@ -315,12 +315,8 @@ class VineWorld(Closing):
         folder = Path(self._tmp.name)
         visual = folder / f"mesh_{self._mesh_count}.obj"
         collision = folder / f"mesh_{self._mesh_count}.stl"
-        vertices, indices, uvs, normals = mesh.render_arrays()
-        corners = np.repeat(indices.reshape(-1, 3) + 1, 3, axis=1)
-        faces = ("f %d/%d/%d %d/%d/%d %d/%d/%d\n" * len(corners)) % tuple(corners.ravel().tolist())
-        text = _obj_rows("v", vertices) + _obj_rows("vt", uvs) + _obj_rows("vn", normals) + faces
-        visual.write_text(text, encoding="ascii")
-        _write_binary_stl(collision, mesh.vertices[mesh.faces])
+        mesh.write_render_obj(visual)
+        mesh.write_stl(collision)
         return visual, collision
 
     def _build_vine(self) -> None:
@@ -440,25 +436,6 @@ class VineWorld(Closing):
             physicsClientId=self.client,
         )
         self.bodies.robot, self.bodies.shear = int(body), int(shear)
-
-
-def _obj_rows(tag: str, values: FloatArray) -> str:
-    """OBJ lines `tag x y [z]` for each row of `values` (9 significant digits)."""
-    rows = np.asarray(values, dtype=float)
-    line = tag + " %.9g" * rows.shape[1] + "\n"
-    text: str = (line * len(rows)) % tuple(rows.ravel().tolist())
-    return text
-
-
-def _write_binary_stl(path: Path, triangles: FloatArray) -> None:
-    """Triangles (F, 3, 3) [m] as a binary STL file (normals left zero: loaders recompute)."""
-    record = np.dtype([("normal", "<f4", 3), ("corners", "<f4", (3, 3)), ("attribute", "<u2")])
-    data = np.zeros(len(triangles), dtype=record)
-    data["corners"] = triangles
-    with path.open("wb") as out:
-        out.write(b"prunebot vine mesh".ljust(80, b" "))
-        out.write(np.uint32(len(triangles)).tobytes())
-        out.write(data.tobytes())
 
 
 def _connect(*, gui: bool) -> int:

@@ -1,8 +1,11 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from prunebot.planning.vine_obstacles import load_mesh_triangles
 from prunebot.sim.growth import grow_vine
 from prunebot.sim.meshes import TriMesh, box_mesh, check_watertight, tube_mesh
 from prunebot.sim.scene import build_meshes
@@ -47,3 +50,16 @@ def test_obj_text_has_every_vertex_and_face() -> None:
     box = box_mesh(centre=np.zeros(3), size=np.ones(3))
     text = box.to_obj(name="box")
     assert text.count("\nv ") == 8 and text.count("\nf ") == 12
+
+
+def test_render_obj_and_stl_files_hold_the_triangles(tmp_path: Path) -> None:
+    box = box_mesh(centre=np.array([0.1, -0.2, 0.3]), size=np.array([0.2, 0.4, 0.6]))
+    expected = np.sort(box.vertices[box.faces].reshape(-1, 9), axis=0)
+    for name, write in (("box.obj", box.write_render_obj), ("box.stl", box.write_stl)):
+        write(tmp_path / name)
+        vertices, faces = load_mesh_triangles(tmp_path / name)
+        assert len(faces) == box.n_faces
+        triangles = np.sort(vertices[faces].reshape(-1, 9), axis=0)
+        assert np.allclose(triangles, expected, atol=1e-6)
+    text = (tmp_path / "box.obj").read_text()
+    assert text.count("vn ") == text.count("vt ") == text.count("\nv ") + 1

@@ -30,6 +30,24 @@ connections:
   max_iter: 10    # tries per mask: the first undilated, then one more dilation each
   n: 3            # vertical slots; the overlap must lie in the bottom one
 
+depth_attachment:    # with a depth image, canes growing downwards attached to the cordon
+  enabled: true
+  tolerance_m: 0.03  # [m] largest depth step between the cane and the cordon at the contact
+  window_px: 15.0    # [px] pixels this close to the contact give each side's depth
+  end_px: 30.0       # [px] the contact must lie at an end of the cane
+
+node_depth:          # with a depth image, a node goes only to a cane at its depth
+  enabled: true
+  tolerance_m: 0.006 # [m] largest depth difference between a node and its cane
+
+cane_joining:        # canes an occluder splits into pieces, joined again
+  enabled: true
+  max_gap_px: 40.0          # [px] tip of the lower piece to the base of the upper one
+  max_bend_deg: 30.0        # [deg] the pieces run on in one direction
+  min_hidden_fraction: 0.6  # the gap must be hidden by another instance
+  max_depth_step_m: 0.03    # [m] the two ends at about one depth (with a depth image)
+  max_rounds: 4
+
 checks:
   bbox_mask_min_iou: 0.5   # report boxes that disagree with their masks below this IoU
 

@@ -8,9 +8,10 @@ from typing import Annotated
 
 import typer
 
-from prunebot.errors import OutputPathError
+from prunebot.errors import InvalidInputError, OutputPathError
 from prunebot.formats.json_files import write_json
 from prunebot.formats.output_paths import refuse_input_overwrite
+from prunebot.localisation.depth_image import DepthImage, load_depth
 from prunebot.perception.coco import load_coco
 from prunebot.perception.overlay import draw_overlay, read_image, write_png
 from prunebot.perception.perceive import perceive
@@ -46,6 +47,15 @@ def perceive_command(
     overlay: Annotated[
         Path | None, typer.Option("--overlay", help="Where to write an overlay PNG.")
     ] = None,
+    depth: Annotated[
+        Path | None,
+        typer.Option(
+            "--depth",
+            help="The capture's depth image (.npy in metres or 16-bit .png in millimetres): "
+            "canes growing downwards are then attached by depth, and each node goes only to a "
+            "cane at its depth.",
+        ),
+    ] = None,
     config: Annotated[
         Path | None,
         typer.Option(
@@ -56,13 +66,14 @@ def perceive_command(
     """Build the plant graph and the pruning points of one image from its COCO segmentation."""
     check_outputs(
         {"--out": out, "--overlay": overlay},
-        {"--coco": coco, "--image": image, "--config": config},
+        {"--coco": coco, "--image": image, "--depth": depth, "--config": config},
     )
     settings = load_settings(PerceptionSettings, config)
     image_bgr = read_image(image) if image is not None else None
     size = None if image_bgr is None else (image_bgr.shape[1], image_bgr.shape[0])
     segmentation = load_coco(coco, settings.coco, image_id=image_id, image_size_wh=size)
-    result = perceive(segmentation, settings)
+    depth_m = None if depth is None else _depth_for(depth, segmentation.image_size_wh)
+    result = perceive(segmentation, settings, depth_m=depth_m)
     out.parent.mkdir(parents=True, exist_ok=True)
     write_json(out, result.to_dict(), indent=1, end="\n")
     selected = len(result.selection.selected)
@@ -79,6 +90,17 @@ def perceive_command(
         overlay.parent.mkdir(parents=True, exist_ok=True)
         write_png(overlay, draw_overlay(result, image_bgr))
         logger.info("overlay -> %s", overlay)
+
+
+def _depth_for(path: Path, size_wh: tuple[int, int]) -> DepthImage:
+    """The depth image [m] at `path`, refused unless it has the segmentation's size."""
+    depth_m = load_depth(path)
+    if depth_m.shape != (size_wh[1], size_wh[0]):
+        raise InvalidInputError(
+            f"{path} is {depth_m.shape[1]}x{depth_m.shape[0]} px but the segmentation is "
+            f"{size_wh[0]}x{size_wh[1]} px"
+        )
+    return depth_m
 
 
 def register(app: typer.Typer) -> None:

@@ -93,7 +93,7 @@ def observe_cuts(
 ) -> ObservedCuts:
     """Perceive the pruning points of `observation` and localise them in the base frame."""
     started = time.perf_counter()
-    perceived = perceive(observation.segmentation, perception)
+    perceived = perceive(observation.segmentation, perception, depth_m=observation.depth_m)
     progress("perception", 1, 1)
     middle = time.perf_counter()
     localised = localise(

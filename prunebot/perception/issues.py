@@ -19,6 +19,8 @@ class IssueCode(StrEnum):
     BBOX_MASK_MISMATCH = "bbox_mask_mismatch"
     CANE_UNCONNECTED = "cane_unconnected"
     NODE_UNCONNECTED = "node_unconnected"
+    CANE_JOINED = "cane_joined"
+    CANE_ATTACHED_BY_DEPTH = "cane_attached_by_depth"
 
 
 @dataclass(frozen=True)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import StrEnum
 from typing import Any
 
@@ -18,7 +18,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from prunebot.errors import NotFoundError
+from prunebot.errors import InvalidInputError, NotFoundError
 from prunebot.perception.categories import (
     CLASS_COLOURS_RGB,
     CLASS_IDS,
@@ -26,9 +26,11 @@ from prunebot.perception.categories import (
     Category,
     item_colour_rgb,
 )
+from prunebot.perception.depth_attachment import depth_contact
 from prunebot.perception.instance_checks import PreparedInstances, prepare_instances
 from prunebot.perception.issues import Issue, IssueCode
 from prunebot.perception.mask_geometry import MaskGeometry, measure_mask, pixel_sums
+from prunebot.perception.node_depth import depth_checked_node_parents
 from prunebot.perception.segmentation import CroppedMask, Instance, Segmentation
 from prunebot.perception.settings import ConnectionSettings, PerceptionSettings
 
@@ -266,8 +268,11 @@ class GraphConnections:
     Attributes:
         canes: cane id -> its attempt (cordon pass merged with the cane-to-cane rounds).
         cane_pass: cane id -> the pass that connected it (cordon_cane or cane_cane).
-        node_parents: node id -> the cane with the largest overlap with its box (None: no cane).
+        node_parents: node id -> the cane with the largest overlap with its box (None: no cane);
+            with `node_depth_checked`, the largest among the canes at the node's depth.
         geometry: item id -> shape measures.
+        node_depth_checked: whether `node_parents` were checked against a depth image.
+        notes: issues of the steps that used depth (canes attached by depth).
 
     """
 
@@ -275,11 +280,90 @@ class GraphConnections:
     cane_pass: dict[int, EdgeKind]
     node_parents: dict[int, int | None]
     geometry: dict[int, MaskGeometry]
+    node_depth_checked: bool = False
+    notes: tuple[Issue, ...] = ()
+
+
+def with_depth_checked_nodes(
+    found: GraphConnections,
+    prepared: PreparedInstances,
+    depth_m: NDArray[np.floating] | None,
+    settings: PerceptionSettings,
+) -> GraphConnections:
+    """`found` with each node's cane chosen among the canes at its depth (`node_depth`).
+
+    Unchanged without a depth image or with the check disabled.
+
+    Raises:
+        InvalidInputError: `depth_m` is not an image of the segmentation's size.
+
+    """
+    if depth_m is None or not settings.node_depth.enabled:
+        return found
+    _check_depth_size(depth_m, prepared)
+    parents = depth_checked_node_parents(prepared, depth_m, settings.node_depth)
+    return replace(found, node_parents=parents, node_depth_checked=True)
+
+
+def with_depth_attached_canes(
+    found: GraphConnections,
+    prepared: PreparedInstances,
+    depth_m: NDArray[np.floating] | None,
+    settings: PerceptionSettings,
+) -> GraphConnections:
+    """`found` with downward canes attached where depth confirms their contact.
+
+    Canes Algorithm 1 left with `contact_not_at_bottom` (`depth_attachment`); unchanged
+    without a depth image or with the step disabled.
+
+    Raises:
+        InvalidInputError: `depth_m` is not an image of the segmentation's size.
+
+    """
+    if depth_m is None or not settings.depth_attachment.enabled:
+        return found
+    _check_depth_size(depth_m, prepared)
+    attempts, passes, notes = dict(found.canes), dict(found.cane_pass), list(found.notes)
+    cordons = list(prepared.cordons)
+    for cane in prepared.canes:
+        if attempts[cane.id].outcome is not Outcome.CONTACT_NOT_AT_BOTTOM:
+            continue
+        contact = depth_contact(
+            cane, cordons, depth_m, settings.connections, settings.depth_attachment
+        )
+        if contact is None:
+            continue
+        attempts[cane.id] = ConnectionAttempt(
+            Outcome.CONNECTED, contact.parent_id, contact.attach_xy, contact.iteration
+        )
+        passes[cane.id] = EdgeKind.CORDON_CANE
+        notes.append(contact.issue(cane.id))
+    return replace(found, canes=attempts, cane_pass=passes, notes=tuple(notes))
+
+
+def with_depth_steps(
+    found: GraphConnections,
+    prepared: PreparedInstances,
+    depth_m: NDArray[np.floating] | None,
+    settings: PerceptionSettings,
+) -> GraphConnections:
+    """Both depth steps on what Algorithm 1 found: downward canes attached, nodes checked."""
+    attached = with_depth_attached_canes(found, prepared, depth_m, settings)
+    return with_depth_checked_nodes(attached, prepared, depth_m, settings)
+
+
+def _check_depth_size(depth_m: NDArray[np.floating], prepared: PreparedInstances) -> None:
+    width, height = prepared.image_size_wh
+    if depth_m.shape != (height, width):
+        raise InvalidInputError(
+            f"the depth image is {depth_m.shape[1]}x{depth_m.shape[0]} px but the "
+            f"segmentation is {width}x{height} px"
+        )
 
 
 def assemble_graph(prepared: PreparedInstances, found: GraphConnections) -> PlantGraph:
     """Build the tree from the connections: depths, distances, children sorted by distance."""
-    issues = list(prepared.issues)
+    issues = list(prepared.issues) + list(found.notes)
     parents: dict[int, int | None] = {c.id: None for c in prepared.cordons}
     for cane in prepared.canes:
         parents[cane.id] = found.canes[cane.id].parent_id
@@ -326,8 +410,9 @@ def assemble_graph(prepared: PreparedInstances, found: GraphConnections) -> Plan
     unconnected_canes = tuple(c.id for c in prepared.canes if not found.canes[c.id].connected)
     unconnected_nodes = tuple(n.id for n in prepared.nodes if found.node_parents[n.id] is None)
     issues += [_unconnected_cane_issue(i, found.canes[i]) for i in unconnected_canes]
+    where = "at its depth" if found.node_depth_checked else "mask"
     issues += [
-        Issue(IssueCode.NODE_UNCONNECTED, i, f"node {i}: its box overlaps no cane mask")
+        Issue(IssueCode.NODE_UNCONNECTED, i, f"node {i}: its box overlaps no cane {where}")
         for i in unconnected_nodes
     ]
     items = tuple(
@@ -484,17 +569,23 @@ class _Connector:
 
 
 def build_plant_graph(
-    segmentation: Segmentation, settings: PerceptionSettings | None = None
+    segmentation: Segmentation,
+    settings: PerceptionSettings | None = None,
+    *,
+    depth_m: NDArray[np.floating] | None = None,
 ) -> PlantGraph:
     """Build the plant graph from a segmentation (the fast implementation).
 
     Steps: input checks; cordon -> cane connections (Algorithm 1, A = cordons, B = canes);
     cane -> cane rounds (A = canes connected so far, B = the rest) until a round connects
-    nothing; each node to the cane with the largest overlap with the node's box.
+    nothing; each node to the cane with the largest overlap with the node's box. With
+    `depth_m` (the capture's depth image [m]), downward canes are attached where depth confirms
+    their contact with the cordon, and nodes go only to canes at their depth.
     """
     settings = settings or PerceptionSettings()
     prepared = prepare_instances(segmentation, settings)
-    return assemble_graph(prepared, find_connections(prepared, settings.connections))
+    found = find_connections(prepared, settings.connections)
+    return assemble_graph(prepared, with_depth_steps(found, prepared, depth_m, settings))
 
 
 def find_connections(prepared: PreparedInstances, params: ConnectionSettings) -> GraphConnections:

@@ -23,6 +23,7 @@ from prunebot.perception.plant_graph import (
     PlantGraph,
     assemble_graph,
     bottom_slot_accepts,
+    with_depth_steps,
 )
 from prunebot.perception.pruning_points import XY, PruningPoint, find_pruning_points
 from prunebot.perception.segmentation import BoolArray, CroppedMask, Instance, Segmentation
@@ -30,12 +31,19 @@ from prunebot.perception.settings import ConnectionSettings, PerceptionSettings
 
 
 def build_plant_graph_literal(
-    segmentation: Segmentation, settings: PerceptionSettings | None = None
+    segmentation: Segmentation,
+    settings: PerceptionSettings | None = None,
+    *,
+    depth_m: NDArray[np.floating] | None = None,
 ) -> PlantGraph:
-    """Build the plant graph following the paper literally (full-frame masks)."""
+    """Build the plant graph following the paper literally (full-frame masks).
+
+    With `depth_m`, the depth steps run as in the fast implementation.
+    """
     settings = settings or PerceptionSettings()
     prepared = prepare_instances(segmentation, settings)
-    return assemble_graph(prepared, find_connections_literal(prepared, settings.connections))
+    found = find_connections_literal(prepared, settings.connections)
+    return assemble_graph(prepared, with_depth_steps(found, prepared, depth_m, settings))
 
 
 def find_connections_literal(

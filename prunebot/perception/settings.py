@@ -74,6 +74,70 @@ class ConnectionSettings(Settings):
     n: int = Field(3, ge=1, le=1000)
 
 
+class NodeDepthSettings(Settings):
+    """Which canes may carry a node, by depth (`perception.node_depth`).
+
+    Used when perception is given the capture's depth image: a node goes only to a cane in its
+    box whose median depth there lies within `tolerance_m` of the node's median depth.
+
+    Attributes:
+        enabled: check node parents against depth when a depth image is given.
+        tolerance_m: largest depth difference between a node and its cane [m]. On simulated
+            vines with exact depth, 99 % of nodes lie within 4.4 mm of their own cane, while
+            more than half of the other canes in their boxes lie further than 8 mm.
+
+    """
+
+    enabled: bool = True
+    tolerance_m: float = Field(0.006, ge=0.0, le=0.5)
+
+
+class DepthAttachmentSettings(Settings):
+    """Canes that touch the plant but not at their bottom, attached by depth.
+
+    The rule is `depth_attachment`'s: with a depth image, a cane Algorithm 1 leaves unconnected
+    (`contact_not_at_bottom`) is attached where one of its ends touches a cordon and the two
+    surfaces there lie within `tolerance_m` in depth.
+
+    Attributes:
+        enabled: attach such canes when a depth image is given.
+        tolerance_m: largest depth step between the cane and its parent at the contact [m].
+        window_px: pixels this close to the contact give each side's depth [px].
+        end_px: radius around the contact that must hold the cane on one side only [px].
+
+    """
+
+    enabled: bool = True
+    tolerance_m: float = Field(0.03, ge=0.0, le=1.0)
+    window_px: float = Field(15.0, ge=1.0, le=1000.0)
+    end_px: float = Field(30.0, ge=1.0, le=10000.0)
+
+
+class CaneJoiningSettings(Settings):
+    """Canes whose mask an occluder splits, joined again (`perception.cane_joining`).
+
+    The rule is `cane_joining`'s: a piece that is unconnected or grows from another cane
+    continues a connected cane when its base lies near that cane's tip, in line with it, and
+    what lies between them is hidden by another instance.
+
+    Attributes:
+        enabled: join split canes before the pruning policy counts their nodes.
+        max_gap_px: largest gap between the tip of the lower piece and the upper piece [px].
+        max_bend_deg: largest angle between the two pieces' directions at the gap [deg].
+        min_hidden_fraction: share of the gap's pixels another instance must cover.
+        max_depth_step_m: largest depth difference between the two ends, with depth [m].
+        max_rounds: rounds of joining (a cane split into k pieces needs k - 1).
+
+    """
+
+    enabled: bool = True
+    max_gap_px: float = Field(40.0, ge=0.0, le=10000.0)
+    max_bend_deg: float = Field(30.0, ge=0.0, le=90.0)
+    min_hidden_fraction: float = Field(0.6, ge=0.0, le=1.0)
+    max_depth_step_m: float = Field(0.03, ge=0.0, le=10.0)
+    max_rounds: int = Field(4, ge=1, le=100)
+
+
 class CheckSettings(Settings):
     """Input checks that report problems without stopping.
 
@@ -149,5 +213,8 @@ class PerceptionSettings(Settings):
     coco: CocoSettings = Field(default_factory=CocoSettings)
     score_thresholds: ScoreThresholds = Field(default_factory=ScoreThresholds)
     connections: ConnectionSettings = Field(default_factory=ConnectionSettings)
+    node_depth: NodeDepthSettings = Field(default_factory=NodeDepthSettings)
+    depth_attachment: DepthAttachmentSettings = Field(default_factory=DepthAttachmentSettings)
+    cane_joining: CaneJoiningSettings = Field(default_factory=CaneJoiningSettings)
     checks: CheckSettings = Field(default_factory=CheckSettings)
     pruning: PruningSettings = Field(default_factory=PruningSettings)

@@ -5,7 +5,13 @@ import numpy as np
 
 from prunebot.cli import run
 from prunebot.perception.coco import segmentation_to_coco_dataset, segmentation_to_coco_results
-from tests.perception.builders import reference_plant
+from tests.perception.builders import (
+    CROSSING_CANE,
+    NODE,
+    OWN_CANE,
+    crossing_plant,
+    reference_plant,
+)
 
 
 def write(path, data):
@@ -75,3 +81,25 @@ def test_perceive_reports_bad_input(tmp_path, capsys):
     assert run(args) == 2
     assert "unknown key 'connections.dilatation'" in capsys.readouterr().err
     assert not (tmp_path / "p.json").exists()
+
+
+def test_perceive_with_depth_gives_each_node_to_the_cane_at_its_depth(tmp_path, capsys):
+    segmentation, depth = crossing_plant()
+    coco = write(tmp_path / "gt.json", segmentation_to_coco_dataset(segmentation, image_id=1))
+    depth_file = tmp_path / "depth.npy"
+    np.save(depth_file, depth)
+
+    def parent(args):
+        out = tmp_path / "points.json"
+        assert run(["perceive", "--coco", str(coco), "--out", str(out), *args]) == 0
+        items = {i["id"]: i for i in json.loads(out.read_text())["graph"]["items"]}
+        return items[NODE]["parent_id"]
+
+    assert parent([]) == CROSSING_CANE
+    assert parent(["--depth", str(depth_file)]) == OWN_CANE
+    small = tmp_path / "small.npy"
+    np.save(small, depth[:100])
+    out = tmp_path / "x.json"
+    assert run(["perceive", "--coco", str(coco), "--out", str(out), "--depth", str(small)]) == 2
+    assert "small.npy is 200x100 px but the segmentation is 200x200 px" in capsys.readouterr().err
+    assert not out.exists()

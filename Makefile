@@ -7,7 +7,7 @@ STAMP := $(VENV)/.prunebot-installed
 BENCH_OUT ?= benchmarks/results
 BENCH_N ?= 10000
 
-.PHONY: venv demo test lint bench clean
+.PHONY: venv demo test lint bench clean view-screenshot
 
 venv: $(STAMP)
 
@@ -19,6 +19,14 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	$(BIN)/prunebot demo --seed 0 --robot ur5 --out out/demo --force
+
+# The README's picture of `prunebot view`: a demo run, its first station at its first cut.
+VIEW_DEMO ?= out/view-demo
+view-screenshot: $(STAMP)
+	$(BIN)/prunebot demo --seed 0 --robot ur5 --out $(VIEW_DEMO) --force
+	$(BIN)/python -m prunebot.viewer.snapshot $(VIEW_DEMO)/stations/0/plan \
+		--scene $(VIEW_DEMO)/stations/0/scene \
+		--validation $(VIEW_DEMO)/stations/0/validation/report.json --out docs/images/view.png
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
@@ -41,6 +49,7 @@ bench: $(STAMP)
 	$(BIN)/python -m benchmarks.planning --json $(BENCH_OUT)/planning.json
 	$(BIN)/python -m benchmarks.segmentation --json $(BENCH_OUT)/segmentation.json
 	$(BIN)/python -m benchmarks.demo --seeds 50 --json $(BENCH_OUT)/demo.json
+	$(BIN)/python -m benchmarks.fuzz --cases 832 --seed 0 --json $(BENCH_OUT)/fuzz.json
 
 clean:
 	rm -rf $(VENV) .mypy_cache .ruff_cache .pytest_cache

@@ -346,6 +346,8 @@ def check_transform(T: Any) -> FloatArray:
     if array.shape != (4, 4) or not np.all(np.isfinite(array)):
         raise InvalidInputError(f"a transform must be a finite 4x4 matrix, got shape {array.shape}")
     R = array[:3, :3]
+    if np.abs(R).max() > 1.0 + 1e-6:  # a rotation's entries are in [-1, 1]; no overflow below
+        raise InvalidInputError("the rotation part of the transform is not a rotation")
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
         raise InvalidInputError("the rotation part of the transform is not a rotation")
     if not np.allclose(array[3], [0.0, 0.0, 0.0, 1.0]):

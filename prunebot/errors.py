@@ -192,5 +192,9 @@ class CaseFolderError(ValidationInputError):
     """A batch case folder that holds no case (no scene/ or plan/, nor subfolders with them)."""
 
 
+class StartMismatchError(PrunebotError):
+    """An arm that is not at a plan's first configuration; names the worst joint and by how much."""
+
+
 class SeedSpecError(InvalidInputError):
     """A seed list (`0-9`, `0,3,5`) that cannot be read; the message names the bad part."""

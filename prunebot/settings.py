@@ -21,9 +21,19 @@ import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Annotated, Any, ClassVar, Literal, TypeVar
+from types import UnionType
+from typing import Annotated, Any, ClassVar, Literal, TypeVar, Union, get_args, get_origin
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, create_model, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidationInfo,
+    create_model,
+    field_validator,
+    model_validator,
+)
 from pydantic_core import PydanticCustomError
 
 from prunebot.errors import ConfigError
@@ -119,6 +129,25 @@ class Settings(BaseModel):
                         {"old": old, "new": new, "unit": _unit_note(new)},
                     )
         return data
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _reject_booleans_as_numbers(cls, value: Any, info: ValidationInfo) -> Any:
+        """Fail on `true`/`false` given for a number (pydantic would read them as 1 and 0)."""
+        field = cls.model_fields.get(info.field_name or "")
+        if isinstance(value, bool) and field is not None and _is_number(field.annotation):
+            raise PydanticCustomError(
+                "boolean_number", "expected a number, not {value}", {"value": str(value).lower()}
+            )
+        return value
+
+
+def _is_number(annotation: Any) -> bool:
+    """Whether a field's type is a number (int or float, or one of them or None)."""
+    options = get_args(annotation) if get_origin(annotation) in (Union, UnionType) else ()
+    return annotation in (int, float) or (
+        bool(options) and all(o in (int, float, type(None)) for o in options)
+    )
 
 
 def _unit_note(name: str) -> str:

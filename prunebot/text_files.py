@@ -9,7 +9,11 @@ camera.yaml, obstacle descriptions, validation reports and measured CSV files. A
   cannot be read, that is not UTF-8 or holds a NUL character (a binary file) raises the caller's
   error class, naming the file, the byte or the limit and what was expected;
 - that does not parse raises it naming the file, the line and column and the parser's problem,
-  on one line: "FILE line L, column C: not valid YAML: ...".
+  on one line: "FILE line L, column C: not valid YAML: ...". JSON is read strictly: a document
+  holding the bare words `NaN`, `Infinity` or `-Infinity` (which Python's writer emits and no
+  JSON standard allows) is refused naming the first such field ("FILE: cuts[0].t is nan"), so
+  no reader receives a non-finite number from them (a number too large for a float, `1e400`,
+  is left to the format's own finiteness checks).
 
 Parsing is guarded so that no input reaches an exception other than the caller's error class:
 JSON and YAML documents nested deeper than `MAX_NESTING_DEPTH` containers are refused (YAML while
@@ -22,6 +26,7 @@ byte-order mark is dropped.
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -147,8 +152,14 @@ def parse_json(
     max_depth: int = MAX_NESTING_DEPTH,
 ) -> Any:
     """The parsed JSON `text`, `source` naming it; `error` for a syntax error or deep nesting."""
+    constants: list[str] = []
+
+    def constant(word: str) -> float:  # NaN, Infinity, -Infinity: noted, refused below
+        constants.append(word)
+        return float(word)
+
     try:
-        value = json.loads(text)
+        value = json.loads(text, parse_constant=constant)
     except json.JSONDecodeError as exc:
         raise error(
             f"{source} line {exc.lineno}, column {exc.colno}: not valid JSON: {exc.msg}"
@@ -159,7 +170,30 @@ def parse_json(
         raise error(f"{source}: not valid JSON: {_first_sentence(exc)}") from None
     if _nesting_exceeds(value, max_depth):
         raise error(_too_deep(source, "JSON", max_depth))
+    found = non_finite_field(value) if constants else None
+    if found is not None:
+        raise error(
+            f"{source}: {found[1] or 'the document'} is {found[0]}; expected a finite number "
+            "(a file that holds NaN or infinity is not strict JSON)"
+        )
     return value
+
+
+def non_finite_field(data: Any, where: str = "") -> tuple[float, str] | None:
+    """The first NaN or infinity in `data` and its field path (`a.b[2].c`); None when none."""
+    if isinstance(data, float):
+        return None if math.isfinite(data) else (data, where)
+    if isinstance(data, dict):
+        for key, value in data.items():
+            found = non_finite_field(value, f"{where}.{key}" if where else str(key))
+            if found is not None:
+                return found
+    elif isinstance(data, list | tuple):
+        for index, value in enumerate(data):
+            found = non_finite_field(value, f"{where}[{index}]")
+            if found is not None:
+                return found
+    return None
 
 
 def _nesting_exceeds(value: Any, max_depth: int) -> bool:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from prunebot.camera import CameraModel, look_at
+from prunebot.camera import CameraModel, check_transform, look_at
 from prunebot.errors import ConfigError, InvalidInputError
 
 POSE = look_at(
@@ -95,3 +96,12 @@ def test_a_camera_larger_than_the_image_limit_is_refused() -> None:
     data["height"] = 50_000
     with pytest.raises(ConfigError, match="cam.yaml: camera height is 50000 px, over the limit"):
         CameraModel.from_dict(data, source="cam.yaml")
+
+
+def test_a_transform_with_a_huge_rotation_entry_is_refused_without_a_warning() -> None:
+    T = np.eye(4)
+    T[1, 1] = 1e308
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(InvalidInputError, match="not a rotation"):
+            check_transform(T)

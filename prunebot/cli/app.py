@@ -12,6 +12,7 @@ import sys
 
 import typer
 
+from prunebot.cli import check_start as check_start_cli
 from prunebot.cli import datasets as datasets_cli
 from prunebot.cli import demo as demo_cli
 from prunebot.cli import perception as perception_cli
@@ -19,6 +20,7 @@ from prunebot.cli import robot as robot_cli
 from prunebot.cli import segmenter as segmenter_cli
 from prunebot.cli import sim as sim_cli
 from prunebot.cli import validation as validation_cli
+from prunebot.cli import view as view_cli
 from prunebot.errors import PrunebotError
 
 app = typer.Typer(
@@ -46,7 +48,9 @@ robot_cli.register(app)
 sim_cli.register(app)
 segmenter_cli.register(app)
 validation_cli.register(app)
+check_start_cli.register(app)
 demo_cli.register(app)
+view_cli.register(app)
 
 
 #: Longest error line printed [characters]; the rest of a longer message is elided.

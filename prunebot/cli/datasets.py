@@ -23,7 +23,7 @@ from prunebot.errors import AssetNotFoundError, DatasetError
 from prunebot.formats.json_files import write_json
 from prunebot.formats.output_paths import refuse_input_overwrite
 from prunebot.perception.settings import PerceptionSettings
-from prunebot.settings import load_settings
+from prunebot.settings import load_settings, validate_settings
 
 logger = logging.getLogger(__name__)
 
@@ -84,7 +84,9 @@ def eval_3d2cut_command(
         updates["synthetic_nodes"] = dataset.synthetic_nodes.model_copy(
             update={"enabled": synthetic_nodes}
         )
-    dataset = type(dataset).model_validate({**dataset.model_dump(), **updates})
+    dataset = validate_settings(
+        type(dataset), {**dataset.model_dump(), **updates}, source="--scale / --synthetic-nodes"
+    )
     perception = load_settings(PerceptionSettings, perception_config)
     pruning = perception.pruning
     if policy != "config":

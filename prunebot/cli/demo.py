@@ -12,6 +12,7 @@ from rich.table import Table
 
 from prunebot.cli.plan import stage_bars
 from prunebot.cli.tables import verdict
+from prunebot.cli.view import VIEW_HOST, VIEW_PORT, check_port, serve_view
 from prunebot.errors import InvalidInputError, OutputPathError
 from prunebot.formats.output_paths import refuse_input_folder
 from prunebot.pipeline.demo import (
@@ -85,6 +86,12 @@ def demo_command(
         ),
     ] = None,
     force: Annotated[bool, typer.Option("--force", help="Write into a non-empty folder.")] = False,
+    view: Annotated[
+        bool,
+        typer.Option(
+            "--view", help="Then serve the 3-D view of the last station (`prunebot view`)."
+        ),
+    ] = False,
 ) -> None:
     """Simulate a vine, segment, perceive, localise, plan, validate and export; print a summary.
 
@@ -110,12 +117,30 @@ def demo_command(
         planning_config=planning_config,
         validation_config=validation_config,
     )
+    if view:
+        check_port(VIEW_HOST, VIEW_PORT)
     model = Robot.load(robot)
     with stage_bars(Console(stderr=True)) as progress:
         summary = run_demo(
             seed=seed, robot=model, out=out, settings=settings, weights=weights, progress=progress
         )
     _print(summary, out, Console())
+    if view:
+        _view_last_station(summary, out)
+
+
+def _view_last_station(summary: DemoSummary, out: Path) -> None:
+    """Serve the view of the last station's plan, scene and validation report."""
+    several = len(summary.stations) > 1
+    folder = out / "stations" / str(summary.stations[-1].station) if several else out
+    report = folder / "validation" / "report.json"
+    serve_view(
+        folder / "plan",
+        scene=folder / "scene",
+        validation=report if report.is_file() else None,
+        host=VIEW_HOST,
+        port=VIEW_PORT,
+    )
 
 
 def _print(summary: DemoSummary, out: Path, console: Console) -> None:

@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from prunebot.formats.output_paths import check_output_folder
 from prunebot.formats.row_description import load_row_description, load_row_pose
 from prunebot.perception.settings import PerceptionSettings
 from prunebot.pipeline.plan import OBSTACLE_SOURCES, PlannedVine, PlanRequest, run_plan
@@ -94,6 +95,7 @@ def plan_command(
     (the scene's, or --row-pose); the scene's meshes (--obstacles scene) hold it already.
     """
     started = time.perf_counter()
+    check_output_folder(out, label="--out")
     settings = load_settings(PlanningSettings, config)
     request = PlanRequest(
         targets,
@@ -121,7 +123,9 @@ def plan_command(
 def stage_bars(console: Console, *, transient: bool = False) -> Iterator[ProgressCallback]:
     """A rich progress display with one bar per stage, driven by the `ProgressCallback` yielded.
 
-    A stage gets its bar the first time it is reported; reported again, its bar is updated.
+    A stage gets its bar the first time it is reported; reported again, its bar is updated. On a
+    console that is not a terminal (a log file) the bars are transient: nothing is left of them,
+    so an error that follows stays the only line.
     """
     bar = Progress(
         TextColumn("{task.description:>16}"),
@@ -129,7 +133,7 @@ def stage_bars(console: Console, *, transient: bool = False) -> Iterator[Progres
         TextColumn("{task.completed}/{task.total}"),
         TimeElapsedColumn(),
         console=console,
-        transient=transient,
+        transient=transient or not console.is_terminal,
     )
     tasks: dict[str, TaskID] = {}
 

@@ -15,9 +15,12 @@ from prunebot.cli import plan as plan_cli
 from prunebot.cut_frame import cut_pose
 from prunebot.errors import InvalidInputError
 from prunebot.formats.json_files import write_json
+from prunebot.formats.output_paths import refuse_input_overwrite
 from prunebot.pipeline.ik_demo import run_ik_demo
 from prunebot.planning.ik import IKResult, IKSettings, QPInverseKinematics
+from prunebot.resources import resolve_robot_file
 from prunebot.robot.model import Robot
+from prunebot.robot.spec import RobotSpec
 from prunebot.settings import load_settings
 
 RobotOption = Annotated[
@@ -106,6 +109,7 @@ def ik_command(
     json_out: JsonOption = None,
 ) -> None:
     """Solve the inverse kinematics of one cut pose, from the home configuration."""
+    _check_json_out(json_out, robot, config)
     model = Robot.load(robot)
     settings = _settings(config, cone=cone, flip=flip)
     ik = QPInverseKinematics(model, settings)
@@ -136,6 +140,7 @@ def ik_demo_command(
     json_out: JsonOption = None,
 ) -> None:
     """Reach a handful of cut-like poses in front of the robot and print the results."""
+    _check_json_out(json_out, robot, config)
     model = Robot.load(robot)
     outcomes = run_ik_demo(model, _settings(config), n_branches=branches)
     table = _results_table(extra="branches")
@@ -205,6 +210,16 @@ def _add_result_row(
         "-" if seconds is None else f"{seconds * 1e3:.1f}",
     ]
     table.add_row(*row, *([extra] if extra is not None else []))
+
+
+def _check_json_out(path: Path | None, robot: str, config: Path | None) -> None:
+    """Refuse a --json path that is one of the inputs: the settings, robot or tool file."""
+    if path is None:
+        return
+    robot_file = resolve_robot_file(robot)
+    tool_file = robot_file.parent / load_settings(RobotSpec, robot_file).tool.urdf
+    inputs = {"--config": config, "--robot": robot_file, "the tool URDF": tool_file}
+    refuse_input_overwrite({"--json": path}, inputs)
 
 
 def _write_json(path: Path | None, payload: object) -> None:

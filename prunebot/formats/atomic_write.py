@@ -7,6 +7,8 @@ is flushed to disk and then renamed over the destination with `os.replace` (atom
 Windows within one file system). A reader sees the old file or the new one, never a part; a
 write that fails (an exception, a full disk) removes the temporary file and leaves the
 destination as it was. The file is created with the usual permissions (0666 less the umask).
+A destination that cannot be written (a folder, a path under a file, a folder without write
+permission) is an `OutputPathError` naming it, before anything is written.
 """
 
 from __future__ import annotations
@@ -18,6 +20,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import BinaryIO
 
+from prunebot.errors import OutputPathError
+
 
 @contextlib.contextmanager
 def atomic_file(path: Path) -> Iterator[BinaryIO]:
@@ -26,8 +30,13 @@ def atomic_file(path: Path) -> Iterator[BinaryIO]:
     On an exception in the block (or while flushing) the temporary file is removed, `path` is
     left untouched and the exception propagates.
     """
+    if path.is_dir():
+        raise OutputPathError(f"cannot write {path}: it is a folder; give a file name")
     temporary = path.with_name(f".{path.name}.{secrets.token_hex(4)}.tmp")
-    descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    try:
+        descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+    except OSError as exc:  # no such folder, a file above it, no permission
+        raise OutputPathError(f"cannot write {path}: {exc.strerror}") from None
     try:
         with os.fdopen(descriptor, "wb") as handle:
             yield handle

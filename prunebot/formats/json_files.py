@@ -14,13 +14,12 @@ no JSON reader accepts), written whole or not at all (`prunebot.formats.atomic_w
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
 from prunebot.errors import ConfigError, OutputValueError, PrunebotError
 from prunebot.formats.atomic_write import write_text_atomic
-from prunebot.text_files import MAX_JSON_BYTES, read_json_file
+from prunebot.text_files import MAX_JSON_BYTES, non_finite_field, read_json_file
 
 
 def read_json(
@@ -70,20 +69,3 @@ def refuse_non_finite(data: Any, *, path: Path | str) -> None:
             f"{path}: {where or 'the document'} is {value}, which JSON cannot hold; "
             "a finite number (or null) was expected"
         )
-
-
-def non_finite_field(data: Any, where: str = "") -> tuple[float, str] | None:
-    """The first NaN or infinity in `data` and its field path (`a.b[2].c`); None when none."""
-    if isinstance(data, float):
-        return None if math.isfinite(data) else (data, where)
-    if isinstance(data, dict):
-        for key, value in data.items():
-            found = non_finite_field(value, f"{where}.{key}" if where else str(key))
-            if found is not None:
-                return found
-    elif isinstance(data, list | tuple):
-        for index, value in enumerate(data):
-            found = non_finite_field(value, f"{where}[{index}]")
-            if found is not None:
-                return found
-    return None

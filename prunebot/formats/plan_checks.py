@@ -97,10 +97,11 @@ def check_pose(rows: Any, *, path: Path, field: str) -> np.ndarray:
             f"{path}: {field} has last row {matrix[3].tolist()}; expected 0 0 0 1"
         )
     rotation = matrix[:3, :3]
-    deviation = max(
-        float(np.max(np.abs(rotation.T @ rotation - np.eye(3)))),
-        abs(float(np.linalg.det(rotation)) - 1.0),
-    )
+    with np.errstate(over="ignore", invalid="ignore"):  # entries near 1e308: inf, which fails
+        deviation = max(
+            float(np.max(np.abs(rotation.T @ rotation - np.eye(3)))),
+            abs(float(np.linalg.det(rotation)) - 1.0),
+        )
     if not (deviation <= POSE_TOLERANCE):
         raise PlanFolderError(
             f"{path}: {field} is not a rigid pose: its rotation is off orthonormal by "

@@ -400,6 +400,11 @@ def _read_npz(npz: Path, joint_names: tuple[str, ...]) -> Samples:
         ) from exc
     if names != joint_names:
         raise PlanFolderError(f"{npz}: joint names {names} differ from plan.json's")
+    not_real = [f"{k} ({a.dtype})" for k, a in raw.items() if a.dtype.kind not in "fiu"]
+    if not_real:
+        raise PlanFolderError(
+            f"{npz}: {', '.join(not_real)} not real numbers; expected float arrays t, q, qd, qdd"
+        )
     try:
         t, q, qd, qdd = (np.asarray(raw[k], dtype=float) for k in ("t", "q", "qd", "qdd"))
     except (TypeError, ValueError) as exc:

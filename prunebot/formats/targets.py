@@ -254,7 +254,8 @@ def pose_from_matrix(rows: Sequence[Sequence[float]], *, where: str) -> pin.SE3:
         raise TargetFileError(f"{where}: T_base_cut must be a finite 4x4 matrix")
     rotation = matrix[:3, :3]
     if (
-        not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
+        np.abs(rotation).max() > 1.0 + 1e-6  # not a rotation (and no overflow below)
+        or not np.allclose(rotation.T @ rotation, np.eye(3), atol=1e-6)
         or np.linalg.det(rotation) < 0
         or not np.allclose(matrix[3], [0.0, 0.0, 0.0, 1.0])
     ):

@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from prunebot.camera import CameraModel, check_image_file, check_image_size_px
 from prunebot.errors import AssetNotFoundError, DepthImageError
+from prunebot.native_output import quiet_native_stderr
 
 DepthImage = NDArray[np.float64]
 """Depth [m], shape (height, width); NaN where there is none."""
@@ -38,7 +39,8 @@ def load_depth(path: Path) -> DepthImage:
         depth_m = _load_npy(path)
     elif suffix == ".png":
         check_image_file(path, what="depth image", error=DepthImageError)
-        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        with quiet_native_stderr():
+            raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if raw is None:
             raise DepthImageError(f"{path}: cannot read the PNG")
         if raw.dtype != np.uint16 or raw.ndim != 2:

@@ -16,6 +16,7 @@ from prunebot.camera import CameraModel, check_image_file
 from prunebot.errors import AssetNotFoundError, InvalidInputError
 from prunebot.localisation.depth_image import DepthImage, check_depth_fits, load_depth
 from prunebot.localisation.localise import Localisation, LocalisationSettings, localise
+from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.coco import load_coco
 from prunebot.perception.perceive import PerceptionResult, perceive
 from prunebot.perception.segmentation import Segmentation
@@ -55,7 +56,8 @@ class Observation:
         if not rgb.is_file():
             raise AssetNotFoundError(f"colour image {rgb} does not exist")
         check_image_file(rgb, what="colour image")
-        image = cv2.imread(str(rgb), cv2.IMREAD_UNCHANGED)
+        with quiet_native_stderr():
+            image = cv2.imread(str(rgb), cv2.IMREAD_UNCHANGED)
         if image is None:
             raise InvalidInputError(f"{rgb}: cannot read the colour image")
         if image.shape[:2] != (model.height, model.width):

@@ -14,7 +14,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from prunebot.camera import check_image_file
 from prunebot.errors import AssetNotFoundError, PerceptionError
+from prunebot.formats.atomic_write import write_bytes_atomic
+from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.categories import (
     CLASS_COLOURS_RGB,
     PRUNING_POINT_COLOUR_RGB,
@@ -94,13 +97,17 @@ def read_image(path: Path) -> Image:
     """Read an image file as BGR, raising a PrunebotError when it is missing or unreadable."""
     if not path.is_file():
         raise AssetNotFoundError(f"image {path} does not exist")
-    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    check_image_file(path, what="image", error=PerceptionError)
+    with quiet_native_stderr():
+        image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if image is None:
         raise PerceptionError(f"{path}: not an image OpenCV can read")
     return np.asarray(image, dtype=np.uint8)
 
 
 def write_png(path: Path, image: Image) -> None:
-    """Write `image` (BGR) as PNG."""
-    if not cv2.imwrite(str(path), image):
-        raise PerceptionError(f"could not write the overlay to {path}")
+    """Write `image` (BGR) as PNG, whatever the file name's extension, whole or not at all."""
+    ok, encoded = cv2.imencode(".png", image)
+    if not ok:
+        raise PerceptionError(f"could not encode the overlay for {path} as PNG")
+    write_bytes_atomic(path, encoded.tobytes())

@@ -9,7 +9,7 @@
   with positions, velocities, accelerations, time_from_start {sec, nanosec}) for a
   joint_trajectory_controller. A comment at its top states that the arm must be at the first
   point (every joint within `START_TOLERANCE_RAD`) before it is sent: the controller does not
-  check it.
+  check it (`prunebot check-start` checks a recorded joint state).
 - `program.urscript`: a URScript program that first compares the arm's joints
   (`get_actual_joint_positions()`) with the plan's first configuration and, when any joint is
   more than `START_TOLERANCE_RAD` off, shows a popup and halts; else it moves to the start
@@ -35,8 +35,9 @@ import yaml
 from prunebot.errors import ExportError, NotFoundError
 from prunebot.formats.atomic_write import atomic_file, write_text_atomic
 from prunebot.formats.json_files import refuse_non_finite, write_json
-from prunebot.formats.output_paths import refuse_input_overwrite
+from prunebot.formats.output_paths import check_output_folder, refuse_input_overwrite
 from prunebot.formats.plan_folder import csv_header, file_sha256
+from prunebot.formats.start_check import START_TOLERANCE_RAD
 from prunebot.planning.cut_plan import CutPlan
 from prunebot.planning.trajectory import JointTrajectory
 
@@ -45,14 +46,6 @@ UR_RATE_HZ = 125.0
 
 SHEAR_DIGITAL_OUTPUT = 0
 """UR tool digital output that closes the shear (True) and opens it (False)."""
-
-START_TOLERANCE_RAD = 0.01
-"""How far [rad] any joint may be from the plan's first configuration when the program starts.
-
-The URScript program halts (popup, `halt`) beyond it; the ROS 2 export states the same
-requirement. The planner plans from the start configuration it was given (`--q-start`, default
-the robot's home): an arm elsewhere would first drive an unplanned, unchecked motion.
-"""
 
 
 def write_plan_json(plan: CutPlan, path: Path, *, sha256: Mapping[str, str] | None = None) -> None:
@@ -117,6 +110,7 @@ def ros2_start_comment(trajectory: JointTrajectory) -> str:
         "# Before sending this trajectory, check that the arm is at its first point: every joint\n"
         f"# within {START_TOLERANCE_RAD} rad of positions [{start}]\n"
         "# (joint_trajectory_controller does not check it; program.urscript halts otherwise).\n"
+        "# Check a recorded /joint_states: prunebot check-start PLAN_DIR --joint-state FILE\n"
     )
 
 
@@ -222,6 +216,7 @@ def write_exports(
     """
     protected = list(inputs)
     names = list(formats)
+    check_output_folder(out_dir)
     for name in names:
         if name not in EXPORTERS:
             raise NotFoundError("export format", name, EXPORTERS)

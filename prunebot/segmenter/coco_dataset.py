@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from torch.utils.data import Dataset
 
 from prunebot.errors import CocoFormatError, TrainingDataError, UnknownCategoryError
+from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.categories import Category
 from prunebot.perception.coco import normalise_category_name, read_json, segmentation_from_coco
 from prunebot.perception.segmentation import Segmentation
@@ -202,7 +203,8 @@ def _image_path(image: dict[str, Any], files: SplitFiles, source: str) -> Path:
 
 def read_rgb(path: Path) -> NDArray[np.uint8]:
     """Read an image file as RGB uint8, or raise TrainingDataError."""
-    bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    with quiet_native_stderr():
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise TrainingDataError(f"{path}: not an image OpenCV can read")
     return np.ascontiguousarray(bgr[:, :, ::-1])

@@ -13,13 +13,16 @@ import logging
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 from numpy.typing import NDArray
 
 from prunebot.camera import CameraModel
 from prunebot.errors import InvalidInputError
+from prunebot.native_output import quiet_native_stderr
 from prunebot.sim.scene import VineWorld
 from prunebot.sim.vine_model import FloatArray
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 logger = logging.getLogger(__name__)
 

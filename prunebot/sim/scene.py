@@ -19,11 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as p
 
 from prunebot.closing import Closing
 from prunebot.errors import AssetNotFoundError, DependencyError, InvalidInputError, PrunebotError
 from prunebot.geometry import quaternion_xyzw
+from prunebot.native_output import quiet_native_stderr
 from prunebot.resources import robots_dir
 from prunebot.robot.model import Robot
 from prunebot.robot.urdf_packages import package_file
@@ -40,6 +40,9 @@ from prunebot.sim.meshes import (
 from prunebot.sim.textures import write_textures
 from prunebot.sim.vine_model import FloatArray, Tube, VineModel
 from prunebot.sim.vine_settings import MeshSettings, PotSettings, SceneSettings, SimSettings
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 logger = logging.getLogger(__name__)
 

@@ -13,11 +13,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pybullet as p
 
+from prunebot.native_output import quiet_native_stderr
 from prunebot.validation.replay import BodyInfo, ReplayWorld
 from prunebot.validation.report import ContactRecord
 from prunebot.validation.settings import ClearanceSettings
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 
 @dataclass(frozen=True)

@@ -17,12 +17,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import pybullet as p
 
 from prunebot.formats.plan_folder import PlanCut
 from prunebot.geometry import transform_points, wrap_angle
+from prunebot.native_output import quiet_native_stderr
 from prunebot.validation.scene_input import ReferenceCut
 from prunebot.validation.settings import CutCheckSettings
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 
 @dataclass(frozen=True)

@@ -12,12 +12,15 @@ import logging
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from prunebot.errors import DependencyError, RobotMismatchError
+from prunebot.native_output import quiet_native_stderr
 from prunebot.robot.model import Robot
 from prunebot.robot.urdf_packages import package_file
 from prunebot.validation.controller import ControllerState
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 logger = logging.getLogger(__name__)
 

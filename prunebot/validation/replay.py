@@ -17,14 +17,17 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from prunebot.closing import Closing
 from prunebot.errors import RobotMismatchError
 from prunebot.geometry import matrix_from_quaternion, quaternion_xyzw, rotation_z
+from prunebot.native_output import quiet_native_stderr
 from prunebot.robot.model import Robot
 from prunebot.sim.scene import WIRE_RGBA, VineWorld
 from prunebot.validation.scene_input import ValidationScene
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 logger = logging.getLogger(__name__)
 

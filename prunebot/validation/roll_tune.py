@@ -8,8 +8,9 @@ to wrap-around (angles differ modulo 360 deg, or 180 deg for a roll-symmetric sh
 outliers (median-based rejection, then a circular mean of the inliers).
 
 Measured CSV (`--fit`): a header row with at least `commanded_deg` and `measured_deg` (blade
-angle about the approach axis, degrees, any wrap); an optional `cut_id` column is carried along;
-other columns are ignored. Empty lines and lines starting with `#` are skipped.
+angle about the approach axis, degrees, any wrap within +-`MAX_BLADE_ANGLE_DEG`); an optional
+`cut_id` column is carried along; other columns are ignored. Empty lines and lines starting with
+`#` are skipped.
 """
 
 from __future__ import annotations
@@ -30,6 +31,9 @@ from prunebot.geometry import rotation_z
 from prunebot.robot.model import Robot
 from prunebot.text_files import read_text
 from prunebot.validation.validator import Validator
+
+MAX_BLADE_ANGLE_DEG = 3600.0
+"""Largest |angle| [deg] a measured CSV may hold (ten turns: any wrap, but never a huge number)."""
 
 
 @dataclass(frozen=True)
@@ -207,7 +211,14 @@ def read_blade_angles(path: Path) -> list[BladeAngleSample]:
     lines = [
         line for line in text.splitlines() if line.strip() and not line.lstrip().startswith("#")
     ]
-    reader = csv.DictReader(lines)
+    try:
+        return _samples(path, csv.DictReader(lines))
+    except csv.Error as exc:  # a field over the csv module's limit, a stray NUL
+        raise MeasurementFileError(f"{path}: not a readable CSV file ({exc})") from None
+
+
+def _samples(path: Path, reader: csv.DictReader[str]) -> list[BladeAngleSample]:
+    """The rows of a measured CSV as samples (see `read_blade_angles`)."""
     columns = [c.strip() for c in reader.fieldnames or []]
     reader.fieldnames = columns
     missing = [c for c in ("commanded_deg", "measured_deg") if c not in columns]
@@ -226,8 +237,11 @@ def read_blade_angles(path: Path) -> list[BladeAngleSample]:
                 raise MeasurementFileError(
                     f"{path}: row {row_number}, column {column}: not a number: {row[column]!r}"
                 ) from None
-            if not math.isfinite(value):
-                raise MeasurementFileError(f"{path}: row {row_number}, column {column}: {value}")
+            if not abs(value) <= MAX_BLADE_ANGLE_DEG:  # NaN fails too
+                raise MeasurementFileError(
+                    f"{path}: row {row_number}, column {column}: {value}; expected an angle "
+                    f"within +-{MAX_BLADE_ANGLE_DEG:g} deg"
+                )
             values.append(math.radians(value))
         cut_id = (row.get("cut_id") or "").strip() or None
         samples.append(BladeAngleSample(values[0], values[1], cut_id))

@@ -31,11 +31,15 @@ class CutCheckSettings(Settings):
         return self
 
 
+MAX_QUERY_DISTANCE_M = 0.25
+"""Largest clearance query distance [m]: beyond it every sample finds most of the vine (minutes)."""
+
+
 class ClearanceSettings(Settings):
     """What counts as a contact during the replay."""
 
     min_clearance_m: float = Field(default=0.002, ge=0)
-    query_distance_m: float = Field(default=0.05, gt=0)
+    query_distance_m: float = Field(default=0.05, gt=0, le=MAX_QUERY_DISTANCE_M)
     contact_zone_radius_m: float = Field(default=0.04, gt=0)
     contact_kinds: tuple[SegmentKindName, ...] = ("approach", "cut", "retreat")
     include_ground: bool = True

@@ -17,11 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import pybullet as p
 
 from prunebot.closing import Closing
 from prunebot.errors import NotFoundError, RobotMismatchError
 from prunebot.formats.plan_folder import LoadedPlan, PlanCut, load_plan
+from prunebot.native_output import quiet_native_stderr
 from prunebot.progress import ProgressCallback, no_progress
 from prunebot.resources import resolve_robot_file
 from prunebot.robot.model import Robot
@@ -52,6 +52,9 @@ from prunebot.validation.report import (
 from prunebot.validation.scene_input import ReferenceCut, ValidationScene, load_scene
 from prunebot.validation.settings import ValidationSettings
 from prunebot.validation.throat import Throat, between_jaws, scene_items
+
+with quiet_native_stderr():  # PyBullet prints its build time on stderr when imported
+    import pybullet as p
 
 logger = logging.getLogger(__name__)
 

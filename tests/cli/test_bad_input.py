@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
+import subprocess
+import sys
 from collections.abc import Callable
 from pathlib import Path
 
@@ -12,9 +15,11 @@ import yaml
 
 from prunebot.cli import run
 from prunebot.formats.targets import save_targets
+from prunebot.perception.coco import segmentation_to_coco_dataset
 from prunebot.resources import config_dir, robots_dir
 from prunebot.sim.capsule_vine import synthetic_vine
 from prunebot.text_files import MAX_JSON_BYTES, MAX_YAML_BYTES
+from tests.perception.builders import reference_plant
 from tests.test_text_files import ALIAS_BOMB
 
 DEEP = 100_000
@@ -265,3 +270,43 @@ def test_a_targets_file_with_a_nan_position_given_to_plan(
     _expect_one_error_line(
         ["plan", "--targets", str(bad), "--out", str(tmp_path / "o")], bad, fragment, capsys
     )
+
+
+def test_ik_json_onto_the_robot_description_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    robot = tmp_path / "robot" / "ur5_shear.yaml"
+    shutil.copytree(robots_dir() / "tools", robot.parent / "tools")
+    shutil.copy(robots_dir() / "ur5_shear.yaml", robot)
+    argv = ["ik", "--position", "0.5", "0.1", "0.4", "--robot", str(robot), "--json"]
+    _expect_one_error_line([*argv, str(robot)], robot, "it would overwrite the input", capsys)
+
+
+def test_an_overlay_of_any_extension_is_written_as_png(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    coco = tmp_path / "gt.json"
+    coco.write_text(json.dumps(segmentation_to_coco_dataset(reference_plant(), image_id=4)))
+    overlay = tmp_path / "overlay.txt"
+    argv = ["perceive", "--coco", str(coco), "--overlay", str(overlay)]
+    assert run([*argv, "--out", str(tmp_path / "points.json")]) == 0
+    assert overlay.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_a_bad_option_value_given_to_eval_3d2cut_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    (tmp_path / "a_annotation.json").write_text("{}")
+    argv = ["eval-3d2cut", str(tmp_path), "--out", str(tmp_path / "r.json"), "--scale", "0"]
+    assert run(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert (
+        err == "error: --scale / --synthetic-nodes: scale: Input should be greater than 0 (got 0.0)"
+    )
+
+
+def test_pybullet_commands_print_one_error_line_in_a_fresh_process(tmp_path: Path) -> None:
+    argv = [sys.executable, "-m", "prunebot.cli", "validate", str(tmp_path / "none")]
+    done = subprocess.run([*argv, "--scene", str(tmp_path)], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.startswith("error: ") and done.stderr.count("\n") == 1, done.stderr

@@ -5,6 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from prunebot.errors import OutputPathError
 from prunebot.formats.atomic_write import atomic_file, write_bytes_atomic, write_text_atomic
 
 
@@ -47,3 +48,14 @@ def test_the_file_gets_the_usual_permissions(tmp_path: Path) -> None:
     path = tmp_path / "a.txt"
     write_text_atomic(path, "x")
     assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+
+
+def test_a_destination_that_cannot_be_written_is_a_typed_error(tmp_path: Path) -> None:
+    (tmp_path / "folder").mkdir()
+    (tmp_path / "a_file").write_text("kept")
+    with pytest.raises(OutputPathError, match="it is a folder"):
+        write_text_atomic(tmp_path / "folder", "x")
+    with pytest.raises(OutputPathError, match="cannot write .*a_file/x.json: Not a directory"):
+        write_text_atomic(tmp_path / "a_file" / "x.json", "x")
+    assert (tmp_path / "a_file").read_text() == "kept"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "folder"]

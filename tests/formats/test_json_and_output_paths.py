@@ -1,4 +1,5 @@
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -10,10 +11,16 @@ from prunebot.errors import (
     InputOverwriteError,
     OutputPathError,
     OutputValueError,
+    PlanFolderError,
     TargetFileError,
 )
 from prunebot.formats.json_files import read_json, write_json
-from prunebot.formats.output_paths import refuse_input_folder, refuse_input_overwrite
+from prunebot.formats.output_paths import (
+    check_output_file,
+    check_output_folder,
+    refuse_input_folder,
+    refuse_input_overwrite,
+)
 
 
 def test_read_json_names_the_file_and_raises_the_given_error(tmp_path: Path) -> None:
@@ -65,3 +72,34 @@ def test_write_json_is_strict_and_names_the_field(tmp_path: Path) -> None:
         write_json(path, {"q": np.float32(1.0)})
     assert json.loads(path.read_text()) == {"cuts": [{"id": "a", "t": 1.5}]}
     assert [p.name for p in tmp_path.iterdir()] == ["plan.json"]
+
+
+def test_a_hard_link_of_an_input_is_the_input(tmp_path: Path) -> None:
+    source = tmp_path / "gt.json"
+    source.write_text("{}")
+    link = tmp_path / "points.json"
+    os.link(source, link)
+    with pytest.raises(InputOverwriteError, match="is the same file as --coco"):
+        refuse_input_overwrite({"--out": link}, {"--coco": source})
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_anything_runs(tmp_path: Path) -> None:
+    a_file = tmp_path / "vine.json"
+    a_file.write_text("{}")
+    with pytest.raises(OutputPathError, match="output file --out .* is a folder"):
+        refuse_input_overwrite({"--out": tmp_path}, [])
+    with pytest.raises(OutputPathError, match=r"lies under .*vine.json, which is a file"):
+        refuse_input_overwrite({"--out": a_file / "x" / "points.json"}, [])
+    with pytest.raises(OutputPathError, match="exists and is not a folder"):
+        refuse_input_folder(a_file, [])
+    with pytest.raises(OutputPathError, match="which is a file"):
+        refuse_input_folder(a_file / "plan", [])
+    check_output_folder(tmp_path / "new" / "plan")  # not there yet: fine
+    check_output_file(tmp_path / "new" / "plan.json")
+
+
+def test_strict_json_reading_names_the_non_finite_field(tmp_path: Path) -> None:
+    path = tmp_path / "plan.json"
+    path.write_text('{"cuts": [{"t": 1.0}, {"t": NaN}], "rate_hz": Infinity}')
+    with pytest.raises(PlanFolderError, match=r"plan.json: cuts\[1\].t is nan; expected a finite"):
+        read_json(path, what="plan file", error=PlanFolderError)

@@ -1,5 +1,6 @@
 import hashlib
 import json
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -76,7 +77,8 @@ def _plan_json(folder: Path) -> dict[str, Any]:
 
 
 def _write_plan_json(folder: Path, data: dict[str, Any]) -> None:
-    (folder / "plan.json").write_text(json.dumps(data))
+    """plan.json; an infinity as `1e400` (strict JSON, read as inf), so the plan checks see it."""
+    (folder / "plan.json").write_text(json.dumps(data).replace("Infinity", "1e400"))
 
 
 def _rewrite_npz(folder: Path, **changes: np.ndarray) -> None:
@@ -305,11 +307,11 @@ def test_duplicate_cut_ids_are_refused(plan_dir: Path) -> None:
     [
         (lambda T: T @ np.diag([1.0, 1.0, 1.001, 1.0]), "not a rigid pose"),
         (lambda T: T @ np.diag([1.0, 1.0, -1.0, 1.0]), "not a rigid pose"),  # a reflection
-        (lambda T: np.where(np.eye(4) == 1, np.nan, T), "holds NaN or infinity"),
+        (lambda T: np.where(np.eye(4) == 1, np.inf, T), "holds NaN or infinity"),
         (lambda T: T + np.outer([0, 0, 0, 1], [0.5, 0, 0, 0]), "has last row"),
         (lambda T: T[:3], r"has shape \(3, 4\); expected 4x4"),
     ],
-    ids=["scaled", "reflected", "nan", "last-row", "3x4"],
+    ids=["scaled", "reflected", "infinite", "last-row", "3x4"],
 )
 def test_poses_must_be_rigid(
     plan_dir: Path, part: str, change: Callable[[np.ndarray], np.ndarray], message: str
@@ -332,3 +334,22 @@ def test_the_sample_at_a_time_is_found_by_the_sample_times(plan_dir: Path) -> No
         assert plan.sample_at(float(plan.t[i])) == i
         assert plan.sample_at(float(plan.t[i]) + 0.1 / 125.0) == i
     assert plan.sample_at(-1.0) == 0 and plan.sample_at(1e9) == len(plan.t) - 1
+
+
+@pytest.mark.parametrize("dtype", [complex, bool, str])
+def test_a_trajectory_array_of_no_real_numbers_is_refused(plan_dir: Path, dtype: type) -> None:
+    with np.load(plan_dir / "trajectory.npz") as data:
+        q = data["q"]
+    _rewrite_npz(plan_dir, q=q.astype(dtype))
+    with pytest.raises(PlanFolderError, match=r"trajectory.npz: q \(.*\) not real numbers"):
+        load_plan(plan_dir)
+
+
+def test_a_pose_with_a_huge_entry_is_refused_without_a_warning(plan_dir: Path) -> None:
+    data = _plan_json(plan_dir)
+    data["cuts"][0]["target"]["T_base_cut"][1][2] = -1e308
+    _write_plan_json(plan_dir, data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(PlanFolderError, match="is not a rigid pose"):
+            load_plan(plan_dir)

@@ -1,3 +1,4 @@
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -125,3 +126,12 @@ def test_a_target_far_from_the_base_is_refused() -> None:
         targets_from_data([_record(region=region)], source="t")
     (near,) = targets_from_data([_record(position=[19.0, -19.0, 0.4])], source="t")
     assert near.p_base_cut[0] == 19.0
+
+
+def test_a_pose_with_a_huge_entry_is_refused_without_a_warning() -> None:
+    pose = np.eye(4)
+    pose[1, 2] = -1e308
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(TargetFileError, match="rigid"):
+            targets_from_data([{"id": "a", "cane_id": "c", "T_base_cut": pose.tolist()}])

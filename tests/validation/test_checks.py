@@ -137,6 +137,24 @@ def test_measured_csv_is_read_and_bad_rows_are_named(tmp_path: Path) -> None:
         read_blade_angles(tmp_path / "cols.csv")
 
 
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("commanded_deg,measured_deg\n1," + "9" * 200_000 + "\n", "not a readable CSV file"),
+        ("commanded_deg,measured_deg\n1,1e308\n", "1e+308; expected an angle within +-3600"),
+        ("commanded_deg,measured_deg\nnan,1\n", "nan; expected an angle within"),
+    ],
+)
+def test_a_measured_csv_beyond_the_csv_module_or_the_angle_range_is_refused(
+    tmp_path: Path, text: str, fragment: str
+) -> None:
+    path = tmp_path / "m.csv"
+    path.write_text(text)
+    with pytest.raises(MeasurementFileError, match="m.csv: ") as info:
+        read_blade_angles(path)
+    assert fragment in str(info.value)
+
+
 def test_offsets_cover_the_range_inclusive() -> None:
     assert offsets_deg(start_deg=-30, stop_deg=30, step_deg=5)[::6] == [-30, 0, 30]
     with pytest.raises(InvalidInputError):

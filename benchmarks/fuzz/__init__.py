@@ -1,0 +1,1 @@
+"""Hostile-input benchmark (`python -m benchmarks.fuzz`): mutated inputs through the CLI."""

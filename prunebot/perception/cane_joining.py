@@ -79,6 +79,8 @@ def find_joins(
         for lower in lowers:
             if lower.id == upper.id or _is_ancestor(graph, upper.id, lower.id):
                 continue
+            if _box_distance(upper, tips[lower.id][0]) > settings.max_gap_px:
+                continue
             gap = _gap(lower, upper, tips[lower.id], graph, settings, depth_m)
             if gap is not None:
                 proposals.append(CaneJoin(lower.id, upper.id, gap))
@@ -107,6 +109,14 @@ def apply_joins(segmentation: Segmentation, joins: list[CaneJoin]) -> Segmentati
             inst = _merged(inst, by_id[upper_of[inst.id]])
         instances.append(inst)
     return replace(segmentation, instances=tuple(instances))
+
+
+def _box_distance(cane: PlantItem, xy: XY) -> float:
+    """How far `xy` lies from the cane's mask box [px] (0 inside): no pixel is nearer."""
+    m = cane.mask
+    dx = max(m.x0 - xy[0], 0.0, xy[0] - (m.x1 - 1))
+    dy = max(m.y0 - xy[1], 0.0, xy[1] - (m.y1 - 1))
+    return math.hypot(dx, dy)
 
 
 def _may_continue(graph: PlantGraph, cane: PlantItem) -> bool:

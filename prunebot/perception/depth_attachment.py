@@ -103,9 +103,9 @@ def _contact(
     """
     m = parent.mask
     window = grown[m.y0 : m.y1, m.x0 : m.x1] & m.array
-    ys, xs = np.nonzero(window)
-    if xs.size == 0:
+    if not window.any():
         return None
+    ys, xs = np.nonzero(window)
     nearest = int(np.argmin(distance_px[ys + m.y0, xs + m.x0]))
     xy = (float(xs[nearest] + m.x0), float(ys[nearest] + m.y0))
     cane_depth = _depth_near(depth_m, cane.mask, _nearest_pixel(cane.mask, xy), settings.window_px)

@@ -32,6 +32,11 @@ from numpy.typing import NDArray
 
 from prunebot.perception.categories import Category
 from prunebot.perception.issues import Issue, IssueCode
+from prunebot.perception.mask_geometry import (
+    mask_pixels_xy,
+    median_depth_near,
+    nearest_mask_pixel,
+)
 from prunebot.perception.plant_graph import PlantGraph, PlantItem
 from prunebot.perception.segmentation import CroppedMask, Instance, Segmentation
 from prunebot.perception.settings import CaneJoiningSettings
@@ -146,7 +151,7 @@ def _gap(
 ) -> float | None:
     """The gap [px] from the tip of `lower` to `upper`, None when they do not join."""
     tip_xy, tip_dir = tip
-    base_xy = _nearest_end(upper, tip_xy)
+    base_xy = nearest_mask_pixel(upper.mask, tip_xy)
     gap_vec = np.subtract(base_xy, tip_xy)
     gap = float(np.hypot(*gap_vec))
     if gap > settings.max_gap_px:
@@ -169,7 +174,7 @@ def _gap(
 def _tip(cane: PlantItem) -> tuple[XY, NDArray[np.float64]]:
     """The cane's tip (mask pixel farthest from its base) and its unit direction there."""
     assert cane.base_xy is not None
-    xs, ys = _pixels(cane.mask)
+    xs, ys = mask_pixels_xy(cane.mask)
     far = int(np.argmax((xs - cane.base_xy[0]) ** 2 + (ys - cane.base_xy[1]) ** 2))
     tip = (float(xs[far]), float(ys[far]))
     direction = _direction_at(cane.mask, tip, away_from=cane.base_xy, towards_mass=False)
@@ -186,7 +191,7 @@ def _direction_at(
     Oriented away from `away_from` (a tip, pointing on past the tip), or from `end` into the
     mask (`towards_mass`: the way the cane runs on from its base). None with too few pixels.
     """
-    xs, ys = _pixels(mask)
+    xs, ys = mask_pixels_xy(mask)
     near = (xs - end[0]) ** 2 + (ys - end[1]) ** 2 <= _END_WINDOW_PX**2
     if np.count_nonzero(near) < 3:
         return None
@@ -198,13 +203,6 @@ def _direction_at(
     if float(axis @ reference) < 0:
         axis = -axis
     return np.asarray(axis, dtype=np.float64)
-
-
-def _nearest_end(cane: PlantItem, xy: XY) -> XY:
-    """The cane's mask pixel nearest to `xy`."""
-    xs, ys = _pixels(cane.mask)
-    best = int(np.argmin((xs - xy[0]) ** 2 + (ys - xy[1]) ** 2))
-    return float(xs[best]), float(ys[best])
 
 
 def _hidden_fraction(graph: PlantGraph, a: XY, b: XY, pieces: tuple[int, int]) -> float:
@@ -233,24 +231,13 @@ def _depth_continues(
 ) -> bool:
     """Whether the two pieces' depths near their ends agree (either unknown: assumed so)."""
     (mask_a, a), (mask_b, b) = ends
-    da, db = _depth_near(depth_m, mask_a, a), _depth_near(depth_m, mask_b, b)
+    da, db = (
+        median_depth_near(depth_m, mask_a, a, _END_WINDOW_PX),
+        median_depth_near(depth_m, mask_b, b, _END_WINDOW_PX),
+    )
     if da is None or db is None:
         return True
     return abs(da - db) <= settings.max_depth_step_m
-
-
-def _depth_near(depth_m: NDArray[np.floating], mask: CroppedMask, end: XY) -> float | None:
-    """The median valid depth of the mask's pixels within `_END_WINDOW_PX` of `end` [m]."""
-    xs, ys = _pixels(mask)
-    near = (xs - end[0]) ** 2 + (ys - end[1]) ** 2 <= _END_WINDOW_PX**2
-    values = depth_m[ys[near].astype(int), xs[near].astype(int)]
-    valid = values[np.isfinite(values) & (values > 0)]
-    return float(np.median(valid)) if valid.size else None
-
-
-def _pixels(mask: CroppedMask) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    ys, xs = np.nonzero(mask.array)
-    return (xs + mask.x0).astype(np.float64), (ys + mask.y0).astype(np.float64)
 
 
 def _merged(lower: Instance, upper: Instance) -> Instance:

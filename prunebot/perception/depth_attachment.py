@@ -31,7 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from prunebot.perception.issues import Issue, IssueCode
-from prunebot.perception.segmentation import CroppedMask, Instance
+from prunebot.perception.mask_geometry import median_depth_near, nearest_mask_pixel
+from prunebot.perception.segmentation import Instance
 from prunebot.perception.settings import ConnectionSettings, DepthAttachmentSettings
 
 _OTHER_SIDE_SHARE = 0.1
@@ -108,8 +109,10 @@ def _contact(
     ys, xs = np.nonzero(window)
     nearest = int(np.argmin(distance_px[ys + m.y0, xs + m.x0]))
     xy = (float(xs[nearest] + m.x0), float(ys[nearest] + m.y0))
-    cane_depth = _depth_near(depth_m, cane.mask, _nearest_pixel(cane.mask, xy), settings.window_px)
-    parent_depth = _depth_near(depth_m, parent.mask, xy, settings.window_px)
+    cane_depth = median_depth_near(
+        depth_m, cane.mask, nearest_mask_pixel(cane.mask, xy), settings.window_px
+    )
+    parent_depth = median_depth_near(depth_m, parent.mask, xy, settings.window_px)
     if cane_depth is None or parent_depth is None:
         step = float("inf")
     else:
@@ -126,7 +129,7 @@ def _at_an_end(cane: Instance, contact: DepthContact, settings: DepthAttachmentS
     """
     ys, xs = np.nonzero(cane.mask.array)
     points = np.column_stack([xs + cane.mask.x0, ys + cane.mask.y0]).astype(float)
-    centre = np.asarray(_nearest_pixel(cane.mask, contact.attach_xy))
+    centre = np.asarray(nearest_mask_pixel(cane.mask, contact.attach_xy))
     near = points[np.sum((points - centre) ** 2, axis=1) <= settings.end_px**2] - centre
     if len(near) < 3:
         return True
@@ -135,22 +138,3 @@ def _at_an_end(cane: Instance, contact: DepthContact, settings: DepthAttachmentS
     reach = settings.end_px / 4.0
     before, after = np.count_nonzero(along < -reach), np.count_nonzero(along > reach)
     return bool(min(before, after) <= _OTHER_SIDE_SHARE * len(near))
-
-
-def _nearest_pixel(mask: CroppedMask, xy: tuple[float, float]) -> tuple[float, float]:
-    """The mask's pixel nearest to `xy` (the cane's end at a contact its dilation reached)."""
-    ys, xs = np.nonzero(mask.array)
-    best = int(np.argmin((xs + mask.x0 - xy[0]) ** 2 + (ys + mask.y0 - xy[1]) ** 2))
-    return float(xs[best] + mask.x0), float(ys[best] + mask.y0)
-
-
-def _depth_near(
-    depth_m: NDArray[np.floating], mask: CroppedMask, xy: tuple[float, float], window_px: float
-) -> float | None:
-    """The median valid depth of the mask's pixels within `window_px` of `xy` [m]."""
-    ys, xs = np.nonzero(mask.array)
-    px, py = xs + mask.x0, ys + mask.y0
-    near = (px - xy[0]) ** 2 + (py - xy[1]) ** 2 <= window_px**2
-    values = depth_m[py[near], px[near]]
-    valid = values[np.isfinite(values) & (values > 0)]
-    return float(np.median(valid)) if valid.size else None

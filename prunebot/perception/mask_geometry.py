@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from prunebot.perception.segmentation import BoolArray
+from prunebot.perception.segmentation import BoolArray, CroppedMask
 
 
 @dataclass(frozen=True)
@@ -72,3 +72,31 @@ def thickness_px(array: NDArray[np.uint8] | BoolArray, area_px: int) -> float:
     if perimeter <= 0.0:
         return 1.0
     return 2.0 * area_px / perimeter
+
+
+def mask_pixels_xy(mask: CroppedMask) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The image coordinates (x, y) of a cropped mask's pixels [px]."""
+    ys, xs = np.nonzero(mask.array)
+    return (xs + mask.x0).astype(np.float64), (ys + mask.y0).astype(np.float64)
+
+
+def nearest_mask_pixel(mask: CroppedMask, xy: tuple[float, float]) -> tuple[float, float]:
+    """The mask's pixel nearest to `xy` [px]."""
+    xs, ys = mask_pixels_xy(mask)
+    best = int(np.argmin((xs - xy[0]) ** 2 + (ys - xy[1]) ** 2))
+    return float(xs[best]), float(ys[best])
+
+
+def median_valid_depth(values: NDArray[np.floating]) -> float | None:
+    """The median of the valid depths (finite, > 0) among `values` [m]; None without any."""
+    valid = values[np.isfinite(values) & (values > 0)]
+    return float(np.median(valid)) if valid.size else None
+
+
+def median_depth_near(
+    depth_m: NDArray[np.floating], mask: CroppedMask, xy: tuple[float, float], radius_px: float
+) -> float | None:
+    """The median valid depth of the mask's pixels within `radius_px` of `xy` [m]."""
+    xs, ys = mask_pixels_xy(mask)
+    near = (xs - xy[0]) ** 2 + (ys - xy[1]) ** 2 <= radius_px**2
+    return median_valid_depth(depth_m[ys[near].astype(int), xs[near].astype(int)])

@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from prunebot.perception.instance_checks import PreparedInstances
+from prunebot.perception.mask_geometry import median_valid_depth
 from prunebot.perception.segmentation import Instance
 from prunebot.perception.settings import NodeDepthSettings
 
@@ -68,15 +69,10 @@ def _in_box(
     count = int(np.count_nonzero(inside))
     if count == 0:
         return 0, None
-    return count, _median_valid(depth_m[y0:y1, x0:x1][inside])
+    return count, median_valid_depth(depth_m[y0:y1, x0:x1][inside])
 
 
 def _median_depth(depth_m: NDArray[np.floating], item: Instance) -> float | None:
     """The median valid depth under the item's mask [m], None when it has none."""
     m = item.mask
-    return _median_valid(depth_m[m.y0 : m.y1, m.x0 : m.x1][m.array])
-
-
-def _median_valid(values: NDArray[np.floating]) -> float | None:
-    valid = values[np.isfinite(values) & (values > 0)]
-    return float(np.median(valid)) if valid.size else None
+    return median_valid_depth(depth_m[m.y0 : m.y1, m.x0 : m.x1][m.array])

@@ -128,3 +128,13 @@ planning:
       height_m: 2.0              # [m] from the ground up
       along_row_half_m: 1.0      # [m] along the row either side of the robot base
       margin_m: 0.15             # [m] no row frame: the perceived vine's bounding box grown by this
+  view_fusion:                   # scan views' canes join the perceived obstacles (prunebot/localisation/view_fusion.py)
+    step_m: 0.005                # [m] their centre lines resampled this finely
+    tolerance_m: 0.015           # [m] beyond the two radii: a sample this near a kept line is the same wood
+  scan:                          # further eye-in-hand views at each station (prunebot/planning/scan_views.py)
+    views:                       # camera moves in the capture image's plane [m], in the order taken
+      - {name: left, right_m: -0.15, up_m: 0.0}
+      - {name: up, right_m: 0.0, up_m: 0.15}
+      - {name: right, right_m: 0.15, up_m: 0.0}
+    aim_distance_m: 0.45         # [m] every view looks at this point of the capture's optical axis
+    position_tolerance_m: 0.002  # [m] a view's camera pose reached within this

@@ -14,7 +14,9 @@ scene.json, schema tag `schema: "prunebot.sim.scene/1"` (`SCENE_SCHEMA`, written
   `trellis` (a mesh file, optional);
 - `vine`: the vine model (`prunebot.sim.vine_model`, schema `prunebot.sim.vine/1`); its `nodes`
   (`id`, `cane_id`) label each node mesh with its cane;
-- `settings`: the sim settings the scene was made with (`prunebot.sim.vine_settings`).
+- `settings`: the sim settings the scene was made with (`prunebot.sim.vine_settings`);
+- `views` (optional): the scan views, each `name`, `q` (its configuration [rad]) and `folder`
+  (relative to the scene folder; a view folder, `prunebot.formats.view_folder`).
 The `vine` and `settings` documents are handed on unparsed (their formats belong to the
 simulator); `seed`, `frames` and `camera` are informative. `SimScene.load` raises
 `SceneFolderError` naming the file and what is wrong. A scene mesh is refused when a vertex is not
@@ -34,6 +36,7 @@ from prunebot.camera import check_transform
 from prunebot.errors import AssetNotFoundError, InvalidInputError, SceneFolderError, format_names
 from prunebot.formats.json_files import read_json
 from prunebot.formats.meshes import load_mesh_triangles
+from prunebot.formats.view_folder import ViewFolder
 
 SCENE_SCHEMA = "prunebot.sim.scene/1"
 """The scene.json schema tag this reader understands (written by prunebot.sim.generate)."""
@@ -53,6 +56,7 @@ class SimScene:
         cane_of: instance id -> the cane id its mesh is labelled with (a node's cane, else itself).
         vine_document: scene.json's `vine` (a `prunebot.sim.vine/1` document), unparsed.
         settings_document: scene.json's `settings` (sim settings), unparsed.
+        views: the scan views' folders, in the order taken.
 
     """
 
@@ -65,6 +69,7 @@ class SimScene:
     cane_of: dict[int, int]
     vine_document: dict[str, Any]
     settings_document: dict[str, Any]
+    views: tuple[ViewFolder, ...] = ()
 
     @property
     def rgb(self) -> Path:
@@ -134,6 +139,7 @@ class SimScene:
             cane_of={int(n["id"]): int(n["cane_id"]) for n in vine.get("nodes", [])},
             vine_document=vine,
             settings_document=settings,
+            views=tuple(_view_folder(folder, v) for v in data.get("views", [])),
         )
 
     def mesh_base(self, path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -143,6 +149,13 @@ class SimScene:
         vertices, faces = load_mesh_triangles(path)
         R, t = self.T_base_row[:3, :3], self.T_base_row[:3, 3]
         return vertices @ R.T + t, faces
+
+
+def _view_folder(folder: Path, entry: dict[str, Any]) -> ViewFolder:
+    relative = Path(str(entry["folder"]))
+    if relative.is_absolute() or ".." in relative.parts:
+        raise ValueError(f"views[].folder must lie inside the scene folder, got {relative}")
+    return ViewFolder(folder / relative)
 
 
 def scene_file(folder: Path, name: str) -> Path:

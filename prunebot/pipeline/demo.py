@@ -41,7 +41,7 @@ from pydantic import Field, field_validator
 
 from prunebot.errors import InvalidInputError, PrunebotError
 from prunebot.formats.ground_truth import GroundTruthCut, load_ground_truth
-from prunebot.formats.json_files import write_json
+from prunebot.formats.json_files import read_json, write_json
 from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, WireLine
 from prunebot.formats.targets import CutTarget, save_targets
 from prunebot.geometry import Pose
@@ -58,7 +58,12 @@ from prunebot.pipeline.funnel import (
 )
 from prunebot.pipeline.oracle import oracle_inputs
 from prunebot.pipeline.plan import PlannedVine, PlanRequest, plan_inputs, run_plan
+from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.scan_views import ScanPlan, plan_scan
+from prunebot.planning.timing import Limits
+from prunebot.planning.trellis_obstacles import trellis_obstacles
+from prunebot.planning.vine_obstacles import VineObstacles, floor_piece
 from prunebot.progress import ProgressCallback, no_progress
 from prunebot.robot.model import Robot
 from prunebot.settings import (
@@ -300,6 +305,7 @@ class StationSummary:
         planned_earlier: localised cuts left out because an earlier station planned them.
         cuts: the planned cuts, in execution order.
         funnel: where each true cut was lost at this station (`prunebot.pipeline.funnel`).
+        scan_views: the scan views taken (scan.json); scan_time_s: the scan's moves [s].
 
     """
 
@@ -319,6 +325,8 @@ class StationSummary:
     errors: list[str]
     cuts: list[StationCut]
     funnel: Funnel | None = None
+    scan_views: int = 0
+    scan_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -341,6 +349,7 @@ class DemoSummary:
         stations: the figures of each station.
         inputs: what the planner was fed (`DemoOptions.inputs`).
         funnel: the stations' funnels merged: each true cut's furthest stage, counted once.
+        scan_time_s: the stations' scan moves, summed [s].
 
     """
 
@@ -361,6 +370,7 @@ class DemoSummary:
     stations: list[StationSummary] = field(default_factory=list)
     inputs: str = "perceived"
     funnel: Funnel | None = None
+    scan_time_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -461,9 +471,18 @@ def _run_station(
         errors=view.errors,
         cuts=cuts,
         funnel=funnel,
+        **_scan_figures(folder / "scan.json"),
     )
     done = [_EarlierCut(k, c.cut_id, np.array(c.p_row)) for c in cuts]
     return _StationRun(station, done, truth)
+
+
+def _scan_figures(path: Path) -> dict[str, Any]:
+    """A station's scan figures from its scan.json (none: no scan)."""
+    if not path.is_file():
+        return {}
+    scan = read_json(path, what="scan plan")
+    return {"scan_views": len(scan["views"]), "scan_time_s": float(scan["scan_time_s"])}
 
 
 def plan_station(
@@ -484,7 +503,8 @@ def plan_station(
     the oracle inputs (`settings.options.inputs`) nothing is segmented: the true cuts are
     planned (`_plan_oracle`). Returns the scene folder and the plan.
     """
-    scene_dir = _simulate(seed, robot, settings.sim, folder / "scene", progress)
+    folder.mkdir(parents=True, exist_ok=True)
+    scene_dir, _ = _simulate(seed, robot, settings, folder, progress)
     if settings.options.inputs == "oracle":
         plan = _plan_oracle(scene_dir, robot, settings, folder / "plan", exclude, progress)
         return scene_dir, plan
@@ -598,6 +618,7 @@ def _merged(
         stations=stations,
         inputs=inputs,
         funnel=merge_funnels(funnels) if funnels else None,
+        scan_time_s=sum(s.scan_time_s for s in stations),
     )
 
 
@@ -619,16 +640,66 @@ def _check_same_truth(runs: list[_StationRun]) -> None:
 
 
 def _simulate(
-    seed: int, robot: Robot, settings: SimSettings, scene_dir: Path, progress: ProgressCallback
-) -> Path:
+    seed: int,
+    robot: Robot,
+    settings: DemoSettings,
+    folder: Path,
+    progress: ProgressCallback,
+) -> tuple[Path, ScanPlan]:
+    """Plan the station's scan, then render the capture and the scan views into folder/scene.
+
+    The scan plan goes to folder/scan.json. The oracle inputs take no scan (nothing is
+    perceived).
+    """
     # PyBullet: imported where a vine is simulated.
-    from prunebot.sim.generate import simulate, write_scene
+    from prunebot.sim.generate import capture_configuration, simulate, write_scene
 
     progress("simulation", 0, 1)
-    capture = simulate(settings, seed=seed, robot=robot, robot_dir=robot.spec_dir)
-    write_scene(capture, settings, scene_dir)
+    sim = settings.sim
+    scan = ScanPlan(())
+    if settings.options.inputs != "oracle" and settings.planning.scan.views:
+        scan = _plan_scan(robot, capture_configuration(robot, sim), settings)
+        write_json(folder / "scan.json", scan.to_dict(), indent=2, end="\n")
+    views = [(v.name, v.q) for v in scan.views]
+    capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, views=views)
+    scene_dir = folder / "scene"
+    write_scene(capture, sim, scene_dir)
     progress("simulation", 1, 1)
-    return scene_dir
+    return scene_dir, scan
+
+
+def _plan_scan(robot: Robot, q_capture: np.ndarray, settings: DemoSettings) -> ScanPlan:
+    """The scan views of `planning.scan`, checked against the row's trellis and the ground."""
+    planning = settings.planning
+    T_base_row = settings.sim.scene.T_base_row.matrix()
+    row = sim_row_description(settings.sim.vine.trellis)
+    obstacles = trellis_obstacles(row, T_base_row).obstacles.merged(
+        VineObstacles((floor_piece(float(T_base_row[2, 3])),))
+    )
+    c, timing = planning.collision, planning.timing
+    checker = CollisionChecker(
+        robot,
+        obstacles,
+        margin=c.margin_m,
+        jaw_geometries=c.jaw_geometries,
+        self_collision=c.self_collision,
+        convex_hulls=c.convex_hulls,
+    )
+    limits = Limits.of(
+        robot.limits,
+        velocity=timing.velocity_scale,
+        acceleration=timing.acceleration_scale,
+        jerk=timing.jerk_scale,
+    )
+    return plan_scan(
+        robot,
+        q_capture,
+        checker,
+        planning.scan,
+        limits=limits,
+        dt=1.0 / timing.rate_for(robot.name),
+        check_step_rad=math.radians(planning.transit.check_step_deg),
+    )
 
 
 def _segment(scene_dir: Path, weights: Path | None, out: Path) -> Path:

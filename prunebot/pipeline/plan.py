@@ -36,10 +36,13 @@ from prunebot.formats.json_files import write_json
 from prunebot.formats.row_description import RowDescription, load_row_description
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget, load_targets, save_targets
+from prunebot.formats.view_folder import ViewFolder
 from prunebot.localisation.localise import Localisation
 from prunebot.localisation.observation import Observation, ObservedCuts, observe_cuts
 from prunebot.localisation.occupancy import build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
+from prunebot.localisation.view_fusion import ViewCanes, fuse_descriptions
+from prunebot.perception.perceive import perceive
 from prunebot.perception.settings import PerceptionSettings
 from prunebot.planning.occupancy_obstacles import occupancy_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
@@ -84,6 +87,9 @@ class PlanRequest:
             scenes (None: the shipped config/row.yaml).
         row_pose: the row frame in the base frame, shape (4, 4) (None: the scene folder's).
         trellis: add the row description's trellis (False: leave it out).
+        views: further view folders (`prunebot.formats.view_folder`) whose perceived canes join
+            the `perceived` obstacles (`prunebot.localisation.view_fusion`); None: the scene
+            folder's scan views (none in `images` mode).
 
     """
 
@@ -102,6 +108,7 @@ class PlanRequest:
     row: RowDescription | None = None
     row_pose: np.ndarray | None = None
     trellis: bool = True
+    views: tuple[Path, ...] | None = None
 
 
 @dataclass(frozen=True)
@@ -154,10 +161,11 @@ def _vine_file(request: PlanRequest) -> VineObstacles:
 
 @dataclass(frozen=True)
 class ObstacleScene:
-    """A collision scene and, when it was reconstructed, its obstacle description."""
+    """A collision scene, its obstacle description when reconstructed, and notes on it."""
 
     obstacles: VineObstacles
     description: dict[str, Any] | None = None
+    notes: tuple[str, ...] = ()
 
 
 def _scene_obstacles(source: ObstacleRequest) -> ObstacleScene:
@@ -175,7 +183,8 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
         source.observation.camera,
         settings.perceived_vine,
     )
-    description = vine.description()
+    fused = fuse_descriptions(vine.description(), _view_canes(source), settings.view_fusion)
+    description, notes = fused.description, _fusion_notes(fused.added)
     obstacles = obstacles_from_description(
         description,
         folder=Path(),
@@ -183,7 +192,44 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
         chunk_size=settings.collision.mesh_chunk_size_m,
         source="perceived vine",
     )
-    return ObstacleScene(with_unseen_space(obstacles, source, description), description)
+    obstacles = with_unseen_space(obstacles, source, description)
+    return ObstacleScene(obstacles, description, tuple(notes))
+
+
+def _view_folders(source: ObstacleRequest) -> list[ViewFolder]:
+    views = source.request.views
+    if views is None:
+        return list(source.scene.views) if source.scene is not None else []
+    return [ViewFolder(Path(v)) for v in views]
+
+
+def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
+    """The canes each further view perceives (its plant graph, then `perceive_vine`)."""
+    found = []
+    for folder in _view_folders(source):
+        folder.check()
+        view = Observation.load(
+            rgb=folder.rgb,
+            depth=folder.depth,
+            camera=folder.camera,
+            segmentation=folder.segmentation,
+            perception=source.request.perception,
+        )
+        graph = perceive(view.segmentation, source.request.perception, depth_m=view.depth_m).graph
+        seen = perceive_vine(
+            graph, view.depth_m, view.camera, source.request.settings.perceived_vine
+        )
+        found.append(ViewCanes(folder.name, seen.description()["vine"]["canes"]))
+    return found
+
+
+def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
+    if not added:
+        return []
+    parts = ", ".join(
+        f"{_count(len(ids), 'cane piece')} from {view}" for view, ids in added.items()
+    )
+    return [f"obstacles from {_count(len(added), 'scan view')}: {parts}"]
 
 
 def with_unseen_space(
@@ -353,6 +399,7 @@ def _perceived_inputs(
         progress=progress,
     )
     description = None
+    view_notes: list[str] = []
     if request.vine is not None:
         files.append(request.vine)
         obstacles, source = _vine_file(request), "vine file"
@@ -363,11 +410,13 @@ def _perceived_inputs(
         started = time.perf_counter()
         built = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
         obstacles, description = built.obstacles, built.description
+        view_notes = list(built.notes)
         times = {**observed.stage_times, "obstacles": time.perf_counter() - started}
         observed = dataclasses.replace(observed, stage_times=times)
         progress("obstacles", 1, 1)
     obstacles, notes = with_trellis(obstacles, request, source, scene)
     obstacles = with_floor(obstacles, request.settings.collision.floor_z_m, scene)
+    notes = view_notes + notes
     return PlanInputs(
         targets=list(observed.localisation.targets),
         obstacles=obstacles,

@@ -10,7 +10,9 @@ from pydantic import Field, field_validator
 from prunebot.localisation.localise import LocalisationSettings
 from prunebot.localisation.occupancy import OccupancySettings
 from prunebot.localisation.perceived_vine import PerceivedVineSettings
+from prunebot.localisation.view_fusion import ViewFusionSettings
 from prunebot.planning.ik import IKSettings
+from prunebot.planning.scan_views import ScanSettings
 from prunebot.settings import RateHz, Settings, SpacingM, StepDeg, StepRad, TimeBudgetS, Tolerance
 
 
@@ -258,3 +260,5 @@ class PlanningSettings(Settings):
     localisation: LocalisationSettings = LocalisationSettings()
     perceived_vine: PerceivedVineSettings = PerceivedVineSettings()
     occupancy: OccupancySettings = OccupancySettings()
+    view_fusion: ViewFusionSettings = ViewFusionSettings()
+    scan: ScanSettings = ScanSettings()

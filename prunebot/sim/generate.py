@@ -6,12 +6,17 @@ write the scene folder.
 Files written by `write_scene` (formats in docs/sim.md): scene.json, meshes/*.obj, rgb.png,
 depth.png (uint16 mm), depth.npy (float32 m), camera.yaml, instances.json (COCO ground truth),
 ground_truth.json; with degradation on, detections.json (COCO results) too; with depth noise on,
-depth_true.npy as well.
+depth_true.npy as well. Each scan view (`simulate(views=...)`: further eye-in-hand views at given
+configurations, rendered without the robot) gets views/<name>/ with the same image files
+(rgb.png, depth.png, depth.npy, camera.yaml, instances.json, detections.json with degradation),
+its noise and degradation drawn from the seed and the view's place in the list; scene.json lists
+them under `views` (name, q, folder). The ground truth stays the capture's.
 """
 
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +47,33 @@ logger = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True, eq=False)
+class SimView:
+    """One scan view: the vine seen from the eye-in-hand camera at configuration `q`.
+
+    Attributes:
+        name: the view's name (its folder under views/).
+        q: the robot configuration [rad], shape (nq,).
+        camera: intrinsics and T_base_camera.
+        rgb: the colour image (H, W, 3) uint8.
+        segmentation: the visible instances, perfect; detections: the degraded segmentation.
+        depth_m: the depth after the noise model [m].
+
+    """
+
+    name: str
+    q: FloatArray
+    camera: CameraModel
+    rgb: np.ndarray
+    segmentation: Segmentation
+    detections: Segmentation
+    depth_m: FloatArray
+
+
+VIEW_SEED_STRIDE = 7919
+"""A scan view's noise and degradation seed: the scene seed plus this times (its index + 1)."""
+
+
+@dataclass(frozen=True, eq=False)
 class SimCapture:
     """Everything one capture produced.
 
@@ -58,6 +90,7 @@ class SimCapture:
         depth_m: the depth after the noise model (equal to render.depth_m when off).
         truth: the ground-truth tree and cuts.
         world: the world, still open when `keep_world` was asked for, otherwise None.
+        views: the scan views, in the order given.
 
     """
 
@@ -73,6 +106,7 @@ class SimCapture:
     depth_m: FloatArray
     truth: GroundTruth
     world: VineWorld | None = None
+    views: tuple[SimView, ...] = ()
 
 
 def capture_configuration(robot: Robot, settings: SimSettings) -> FloatArray:
@@ -146,9 +180,16 @@ def simulate(
     robot_dir: Path | None = None,
     include_robot: bool | None = None,
     keep_world: bool = False,
+    views: Sequence[tuple[str, FloatArray]] = (),
 ) -> SimCapture:
-    """Grow, build, render, degrade and label one scene (see the module docstring)."""
+    """Grow, build, render, degrade and label one scene (see the module docstring).
+
+    `views`: scan views as (name, configuration) pairs, rendered from the eye-in-hand camera at
+    each configuration (an eye-in-hand mount only).
+    """
     seed = check_seed(seed)
+    if views and settings.camera.mount != "eye_in_hand":
+        raise ConfigError("scan views need the eye-in-hand camera (camera.mount: eye_in_hand)")
     vine = grow_vine(settings.vine, seed=seed)
     q = capture_configuration(robot, settings)
     camera = make_camera(robot, q, settings)
@@ -158,6 +199,12 @@ def simulate(
         if world.bodies.robot is not None and not settings.render.show_robot:
             world.hide_robot()
         rendered = render(world, camera)
+        scan = tuple(
+            _render_view(
+                world, vine, robot, settings, name, q_view, seed + VIEW_SEED_STRIDE * (k + 1)
+            )
+            for k, (name, q_view) in enumerate(views)
+        )
     except BaseException:
         world.close()
         raise
@@ -185,6 +232,36 @@ def simulate(
         depth_m=depth,
         truth=truth,
         world=world if keep_world else None,
+        views=scan,
+    )
+
+
+def _render_view(
+    world: VineWorld,
+    vine: VineModel,
+    robot: Robot,
+    settings: SimSettings,
+    name: str,
+    q: FloatArray,
+    seed: int,
+) -> SimView:
+    """One scan view rendered, labelled, degraded and given depth noise (robot hidden)."""
+    q = robot.check_configuration(np.asarray(q, dtype=np.float64))
+    camera = make_camera(robot, q, settings)
+    if world.bodies.robot is not None:
+        world.hide_robot()
+    rendered = render(world, camera)
+    segmentation = segmentation_from_labels(
+        rendered.instance_ids, vine, min_area_px=settings.render.min_instance_area_px
+    )
+    return SimView(
+        name=name,
+        q=q,
+        camera=camera,
+        rgb=rendered.rgb,
+        segmentation=segmentation,
+        detections=degrade_module.degrade(segmentation, settings.degrade, seed=seed),
+        depth_m=depth_noise.add_depth_noise(rendered.depth_m, settings.depth_noise, seed=seed),
     )
 
 
@@ -206,6 +283,9 @@ def scene_dict(capture: SimCapture, settings: SimSettings) -> dict[str, Any]:
         "meshes": meshes,
         "settings": settings.model_dump(mode="json"),
         "vine": capture.vine.to_dict(),
+        "views": [
+            {"name": v.name, "q": v.q.tolist(), "folder": f"views/{v.name}"} for v in capture.views
+        ],
     }
 
 
@@ -256,5 +336,26 @@ def write_scene(capture: SimCapture, settings: SimSettings, out: Path) -> list[P
         written.append(out / "depth_true.npy")
     capture.camera.save_yaml(out / "camera.yaml")
     written.append(out / "camera.yaml")
+    for view in capture.views:
+        written += _write_view(view, out / "views" / view.name)
     logger.info("wrote %d files to %s", len(written), out)
     return written
+
+
+def _write_view(view: SimView, folder: Path) -> list[Path]:
+    """A scan view's image files (see the module docstring)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    _write_json(
+        folder / "instances.json", segmentation_to_coco_dataset(view.segmentation, image_id=1)
+    )
+    written = [folder / "instances.json"]
+    if view.detections is not view.segmentation:
+        _write_json(
+            folder / "detections.json", segmentation_to_coco_results(view.detections, image_id=1)
+        )
+        written.append(folder / "detections.json")
+    cv2.imwrite(str(folder / "rgb.png"), cv2.cvtColor(view.rgb, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(folder / "depth.png"), depth_noise.to_millimetre_png(view.depth_m))
+    np.save(folder / "depth.npy", view.depth_m.astype(np.float32))
+    view.camera.save_yaml(folder / "camera.yaml")
+    return written + [folder / n for n in ("rgb.png", "depth.png", "depth.npy", "camera.yaml")]

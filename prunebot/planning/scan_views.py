@@ -1,0 +1,201 @@
+"""The scan of a station: further views of the vine taken by the eye-in-hand camera.
+
+One capture sees part of the vine. At each station the arm also moves the camera to a few scan
+views (`ScanSettings.views`) around the capture view, so that wood the capture does not see
+(a cane leaving the image, one hidden behind a nearer cane) is seen from somewhere and joins the
+planner's obstacles (`prunebot.localisation.view_fusion`).
+
+A view is given in the capture camera's optical frame (x right, y down, z forward): the camera
+moves `right_m` to the right and `up_m` up in the image plane, stays at the capture's distance,
+and turns to look at the capture's aim point, `aim_distance_m` along the capture's optical axis
+(so every view sees the same stretch of vine from another side; image-up stays the capture's).
+
+`plan_scan` finds each view's configuration by inverse kinematics of the camera's parent frame
+(`QPInverseKinematics`, seeded at the capture configuration, closed-form first on UR arms), and
+checks it and the straight joint move from the configuration before it (else back through the
+capture configuration, the way that move came, and out again) against the scene known before
+the vine is seen (the row description's trellis and the floor), densely, at the transits' check
+step. A view that cannot be reached, or whose configuration or move collides, is left out
+with its reason and the scan goes on from the last view taken. The scan starts and ends at the
+capture configuration; each move is a jerk-limited rest-to-rest motion (ruckig) within the
+robot's limits (`planning.timing` scales), and the scan time is the sum of their durations.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+from pydantic import Field
+
+from prunebot.camera import look_at
+from prunebot.planning.cartesian_path import densify
+from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.ik import IKSettings, QPInverseKinematics
+from prunebot.planning.timing import Limits, rest_to_rest
+from prunebot.robot.model import Robot
+from prunebot.settings import Settings
+
+
+class ScanView(Settings):
+    """One scan view: the camera's move from the capture view, in the capture's image plane."""
+
+    name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_-]+$", description="Folder-safe name.")
+    right_m: float = Field(0.0, ge=-0.5, le=0.5, description="[m] to the right in the image")
+    up_m: float = Field(0.0, ge=-0.5, le=0.5, description="[m] up in the image")
+
+
+class ScanSettings(Settings):
+    """The scan views of a station (`planning.scan`); an empty list: the capture only."""
+
+    views: list[ScanView] = Field(default_factory=list)
+    aim_distance_m: float = Field(
+        0.45, gt=0.05, le=3.0, description="[m] the views look at this point of the capture's axis"
+    )
+    position_tolerance_m: float = Field(
+        0.002, gt=0.0, description="[m] a view's camera reached within this of its pose"
+    )
+
+
+@dataclass(frozen=True)
+class PlannedView:
+    """A scan view taken: its configuration [rad] and camera pose T_base_camera (4, 4)."""
+
+    name: str
+    q: np.ndarray
+    T_base_camera: np.ndarray
+    move_s: float
+
+
+@dataclass(frozen=True)
+class ScanPlan:
+    """The views of a station's scan, in the order taken, and the views left out.
+
+    Attributes:
+        views: the views taken (the capture not included).
+        skipped: view name -> why it was left out.
+        scan_time_s: the moves capture -> views -> capture [s].
+
+    """
+
+    views: tuple[PlannedView, ...]
+    skipped: dict[str, str] = field(default_factory=dict)
+    scan_time_s: float = 0.0
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-ready dictionary (scan.json)."""
+        return {
+            "views": [
+                {
+                    "name": v.name,
+                    "q": [float(x) for x in v.q],
+                    "T_base_camera": np.asarray(v.T_base_camera).tolist(),
+                    "move_s": v.move_s,
+                }
+                for v in self.views
+            ],
+            "skipped": dict(self.skipped),
+            "scan_time_s": self.scan_time_s,
+        }
+
+
+def view_camera_pose(
+    T_base_capture: np.ndarray, view: ScanView, aim_distance_m: float
+) -> np.ndarray:
+    """T_base_camera of `view` from the capture camera's pose (see the module docstring)."""
+    T = np.asarray(T_base_capture, dtype=float)
+    right, down, forward = T[:3, 0], T[:3, 1], T[:3, 2]
+    aim = T[:3, 3] + aim_distance_m * forward
+    eye = T[:3, 3] + view.right_m * right - view.up_m * down
+    return look_at(eye=eye, target=aim, up=-down)
+
+
+def plan_scan(
+    robot: Robot,
+    q_capture: np.ndarray,
+    checker: CollisionChecker,
+    settings: ScanSettings,
+    *,
+    limits: Limits,
+    dt: float,
+    check_step_rad: float,
+) -> ScanPlan:
+    """Reach, check and time the scan views of `settings` from `q_capture` (module docstring)."""
+    q_capture = np.asarray(q_capture, dtype=float)
+    T_capture = np.asarray(robot.camera_pose(q_capture).homogeneous, dtype=float)
+    ik = QPInverseKinematics(
+        robot, IKSettings(allow_roll_flip=False), frame=robot.spec.camera_mount.parent_frame
+    )
+    T_camera_parent = robot.T_parent_camera.inverse()
+    taken: list[PlannedView] = []
+    skipped: dict[str, str] = {}
+    q_here = q_capture
+    for view in settings.views:
+        T_view = view_camera_pose(T_capture, view, settings.aim_distance_m)
+        found = _reach(robot, ik, T_view, T_camera_parent, q_capture, settings)
+        if isinstance(found, str):
+            skipped[view.name] = found
+            continue
+        route = _route(checker, q_here, q_capture, found, check_step_rad)
+        if isinstance(route, str):
+            skipped[view.name] = route
+            continue
+        move = sum(rest_to_rest(a, b, limits, dt=dt).duration for a, b in itertools.pairwise(route))
+        taken.append(PlannedView(view.name, found, T_view, move))
+        q_here = found
+    back = rest_to_rest(q_here, q_capture, limits, dt=dt).duration if taken else 0.0
+    total = sum(v.move_s for v in taken) + back
+    return ScanPlan(tuple(taken), skipped, float(total))
+
+
+def _reach(
+    robot: Robot,
+    ik: QPInverseKinematics,
+    T_view: np.ndarray,
+    T_camera_parent: pin.SE3,
+    q_seed: np.ndarray,
+    settings: ScanSettings,
+) -> np.ndarray | str:
+    """The configuration that puts the camera at `T_view`, or why none was found."""
+    target = pin.SE3(T_view[:3, :3], T_view[:3, 3]) * T_camera_parent
+    result = ik.solve(target, q_seed)
+    if not result.success:
+        return f"camera pose out of reach ({result.reason or 'no IK solution'})"
+    reached = np.asarray(robot.camera_pose(result.q).homogeneous, dtype=float)
+    error = float(np.linalg.norm(reached[:3, 3] - T_view[:3, 3]))
+    if error > settings.position_tolerance_m:
+        return f"camera pose missed by {error * 1000:.1f} mm"
+    return np.asarray(result.q, dtype=float)
+
+
+def _route(
+    checker: CollisionChecker,
+    q_from: np.ndarray,
+    q_capture: np.ndarray,
+    q_to: np.ndarray,
+    check_step_rad: float,
+) -> list[np.ndarray] | str:
+    """The configurations of a free move to `q_to`: straight, else back through the capture."""
+    problem = _move_problem(checker, q_from, q_to, check_step_rad)
+    if problem is None:
+        return [q_from, q_to]
+    if np.array_equal(q_from, q_capture):
+        return problem
+    if _move_problem(checker, q_capture, q_to, check_step_rad) is None:
+        return [q_from, q_capture, q_to]  # back the way it came, then out again
+    return problem
+
+
+def _move_problem(
+    checker: CollisionChecker, q_from: np.ndarray, q_to: np.ndarray, check_step_rad: float
+) -> str | None:
+    """Why the straight joint move `q_from` -> `q_to` cannot be taken, or None."""
+    path = densify(np.vstack([q_from, q_to]), max_step=check_step_rad)
+    hit = checker.path_contact(path)
+    if hit is None:
+        return None
+    index, contact = hit
+    where = "at the view" if index == len(path) - 1 else "on the move there"
+    return f"collision {where} ({contact})"

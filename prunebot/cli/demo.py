@@ -181,8 +181,11 @@ def _print(summary: DemoSummary, out: Path, console: Console) -> None:
     where = f", {len(summary.stations)} stations" if several else ""
     console.print(f"[bold]prunebot demo[/bold]: {summary.robot}, seed {summary.seed}{where}")
     console.print(table)
+    views = sum(s.scan_views for s in summary.stations)
+    scan = f"scan {summary.scan_time_s:.1f} s ({views} views), " if views else ""
     console.print(
-        f"planning {summary.planning_time_s:.1f} s, execution {summary.execution_time_s:.1f} s"
+        f"{scan}planning {summary.planning_time_s:.1f} s, execution "
+        f"{summary.execution_time_s:.1f} s"
         + (" (all stations)" if several else "")
         + f", whole demo {summary.wall_time_s:.1f} s"
     )
@@ -190,5 +193,8 @@ def _print(summary: DemoSummary, out: Path, console: Console) -> None:
         console.print(f"funnel: {funnel_line(summary.funnel)}", highlight=False)
     for error in summary.errors:
         console.print(f"  {error}")
-    layout = "stations/<k>/{scene,plan,validation}/" if several else "scene/, plan/, validation/"
+    if several:
+        layout = "stations/<k>/{scene,plan,validation" + (",scan.json}/" if views else "}/")
+    else:
+        layout = "scene/, plan/, validation/" + (", scan.json" if views else "")
     console.print(f"artefacts in {out}: {layout}, demo.json")

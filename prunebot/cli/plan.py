@@ -87,12 +87,26 @@ def plan_command(
             help="Add the row's wires and posts to perceived or --vine obstacles.",
         ),
     ] = True,
+    view: Annotated[
+        list[Path] | None,
+        typer.Option(
+            "--view",
+            help="Further view folder (rgb.png, depth, camera.yaml, segmentation), repeatable: "
+            "its canes join the perceived obstacles (default: the scene's scan views).",
+        ),
+    ] = None,
+    scan_views: Annotated[
+        bool,
+        typer.Option("--scan-views/--no-scan-views", help="Use the scene's scan views."),
+    ] = True,
 ) -> None:
     """Plan every cut: (perception, localisation,) candidates, order, transits, timing, gate.
 
     With --scene, --segmentation replaces the scene's instances.json (e.g. a detector's output).
     The trellis of --row joins the perceived or --vine obstacles where the row frame is known
     (the scene's, or --row-pose); the scene's meshes (--obstacles scene) hold it already.
+    The canes of further views (the scene's scan views, or each --view) join the perceived
+    obstacles where the capture did not see them.
     """
     started = time.perf_counter()
     check_output_folder(out, label="--out")
@@ -113,6 +127,7 @@ def plan_command(
         row=load_row_description(row) if trellis else None,
         row_pose=load_row_pose(row_pose) if row_pose is not None else None,
         trellis=trellis,
+        views=tuple(view) if view else (None if scan_views else ()),
     )
     with stage_bars(Console(stderr=True)) as progress:
         planned = run_plan(request, out, progress=progress)

@@ -648,8 +648,8 @@ def _simulate(
 ) -> tuple[Path, ScanPlan]:
     """Plan the station's scan, then render the capture and the scan views into folder/scene.
 
-    The scan plan goes to folder/scan.json. The oracle inputs take no scan (nothing is
-    perceived).
+    The scan plan goes to folder/scan.json. The oracle inputs (nothing is perceived) and a
+    fixed camera (it cannot move) take no scan.
     """
     # PyBullet: imported where a vine is simulated.
     from prunebot.sim.generate import capture_configuration, simulate, write_scene
@@ -657,7 +657,8 @@ def _simulate(
     progress("simulation", 0, 1)
     sim = settings.sim
     scan = ScanPlan(())
-    if settings.options.inputs != "oracle" and settings.planning.scan.views:
+    eye_in_hand = sim.camera.mount == "eye_in_hand"
+    if settings.options.inputs != "oracle" and eye_in_hand and settings.planning.scan.views:
         scan = _plan_scan(robot, capture_configuration(robot, sim), settings)
         write_json(folder / "scan.json", scan.to_dict(), indent=2, end="\n")
     views = [(v.name, v.q) for v in scan.views]

@@ -148,6 +148,7 @@ class ObstacleRequest:
     scene: SimScene | None
     observation: Observation
     observed: ObservedCuts
+    views: tuple[tuple[str, Observation], ...] = ()
 
 
 def _vine_file(request: PlanRequest) -> VineObstacles:
@@ -196,31 +197,35 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
     return ObstacleScene(obstacles, description, tuple(notes))
 
 
-def _view_folders(source: ObstacleRequest) -> list[ViewFolder]:
-    views = source.request.views
-    if views is None:
-        return list(source.scene.views) if source.scene is not None else []
-    return [ViewFolder(Path(v)) for v in views]
-
-
 def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
     """The canes each further view perceives (its plant graph, then `perceive_vine`)."""
     found = []
-    for folder in _view_folders(source):
+    for name, view in source.views:
+        graph = perceive(view.segmentation, source.request.perception, depth_m=view.depth_m).graph
+        settings = source.request.settings.perceived_vine
+        seen = perceive_vine(graph, view.depth_m, view.camera, settings)
+        found.append(ViewCanes(name, seen.description()["vine"]["canes"]))
+    return found
+
+
+def load_views(request: PlanRequest, scene: SimScene | None) -> tuple[tuple[str, Observation], ...]:
+    """The further views of a request, read and checked: its `views`, else the scene's."""
+    if request.views is None:
+        folders = list(scene.views) if scene is not None else []
+    else:
+        folders = [ViewFolder(Path(v)) for v in request.views]
+    loaded = []
+    for folder in folders:
         folder.check()
         view = Observation.load(
             rgb=folder.rgb,
             depth=folder.depth,
             camera=folder.camera,
             segmentation=folder.segmentation,
-            perception=source.request.perception,
+            perception=request.perception,
         )
-        graph = perceive(view.segmentation, source.request.perception, depth_m=view.depth_m).graph
-        seen = perceive_vine(
-            graph, view.depth_m, view.camera, source.request.settings.perceived_vine
-        )
-        found.append(ViewCanes(folder.name, seen.description()["vine"]["canes"]))
-    return found
+        loaded.append((folder.name, view))
+    return tuple(loaded)
 
 
 def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
@@ -258,8 +263,9 @@ def with_unseen_space(
     )
     if envelope is None:
         return obstacles
-    view = (source.observation.depth_m, source.observation.camera)
-    occupancy = build_occupancy([view], envelope, settings.occupancy)
+    views = [(source.observation.depth_m, source.observation.camera)]
+    views += [(view.depth_m, view.camera) for _, view in source.views]
+    occupancy = build_occupancy(views, envelope, settings.occupancy)
     unseen = occupancy_obstacles(
         occupancy, targets, exception_radius_m=settings.collision.exception_radius_m
     )
@@ -408,7 +414,13 @@ def _perceived_inputs(
         if source not in OBSTACLE_SOURCES:
             raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
         started = time.perf_counter()
-        built = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
+        views = load_views(request, scene) if source == "perceived" else ()
+        for v in request.views or ():
+            view = ViewFolder(Path(v))
+            files += [view.rgb, view.depth, view.camera, view.segmentation]
+        built = OBSTACLE_SOURCES[source](
+            ObstacleRequest(request, scene, observation, observed, views)
+        )
         obstacles, description = built.obstacles, built.description
         view_notes = list(built.notes)
         times = {**observed.stage_times, "obstacles": time.perf_counter() - started}

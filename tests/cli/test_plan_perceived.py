@@ -141,3 +141,21 @@ def test_plan_with_a_row_file_and_a_row_pose(
     (line,) = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
     assert line.startswith("error:")
     assert "wires.0.diameter_m" in line and "row.yaml" in line
+
+
+def test_further_views_join_the_perceived_obstacles(
+    sim_scene: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # The capture itself given again as a further view: every cane it sees is explained by the
+    # capture's own, so the view adds nothing, and the plan says so.
+    view = tmp_path / "again"
+    shutil.copytree(sim_scene, view, ignore=shutil.ignore_patterns("meshes"))
+    plan, printed = _perceived_plan(sim_scene, tmp_path / "out", capsys, "--view", str(view))
+    assert "obstacles from 1 scan view: 0 cane pieces from again" in plan["notes"]
+    alone, printed_alone = _perceived_plan(sim_scene, tmp_path / "alone", capsys)
+    assert _pieces(printed) == _pieces(printed_alone)
+    assert not any("scan view" in n for n in alone["notes"])
+
+    missing = ["plan", "--scene", str(sim_scene), "--obstacles", "perceived"]
+    assert run([*missing, "--view", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2
+    assert "view folder" in capsys.readouterr().err

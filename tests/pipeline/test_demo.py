@@ -18,6 +18,7 @@ from prunebot.pipeline.demo import (
     demo_sim_settings,
     sim_row_description,
 )
+from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.progress import no_progress
 from prunebot.resources import config_dir
 from prunebot.robot.model import Robot
@@ -89,6 +90,25 @@ def test_demo_runs_end_to_end(single_view: DemoRun) -> None:
     assert station["errors"] == summary["errors"]
 
 
+def test_the_demo_scans_each_station_and_plans_with_the_views(single_view: DemoRun) -> None:
+    out = single_view.out
+    scan = json.loads((out / "scan.json").read_text())
+    shipped = [v["name"] for v in load_settings(PlanningSettings).scan.model_dump()["views"]]
+    taken = [v["name"] for v in scan["views"]]
+    assert taken and set(taken) | set(scan["skipped"]) == set(shipped)
+    assert scan["scan_time_s"] > 0.0
+    for name in taken:
+        assert (out / "scene" / "views" / name / "depth.npy").is_file()
+        assert (out / "scene" / "views" / name / "detections.json").is_file()
+    summary = json.loads((out / "demo.json").read_text())
+    (station,) = summary["stations"]
+    assert station["scan_views"] == len(taken)
+    assert summary["scan_time_s"] == pytest.approx(scan["scan_time_s"])
+    assert f"({len(taken)} views)" in single_view.printed
+    plan = json.loads((out / "plan" / "plan.json").read_text())
+    assert any(f"from {len(taken)} scan view" in note for note in plan["notes"])
+
+
 def test_one_station_reproduces_the_single_view(single_view: DemoRun, tmp_path: Path) -> None:
     """The steps of the single-view demo, run one after the other, give the same results.
 
@@ -100,13 +120,17 @@ def test_one_station_reproduces_the_single_view(single_view: DemoRun, tmp_path: 
     assert options.stations_m == [0.0]
     settings = demo_settings(options)
     robot = Robot.load("ur5")
-    scene = _simulate(SEED, robot, settings.sim, tmp_path / "scene", no_progress)
+    scene, _ = _simulate(SEED, robot, settings, tmp_path, no_progress)
     segmentation = _segment(scene, None, tmp_path)
     planned = _plan(scene, segmentation, robot, settings, tmp_path / "plan")
     report = _validate(tmp_path / "plan", scene, settings, tmp_path / "validation", no_progress)
     out = single_view.out
     for name in ("rgb.png", "depth.npy", "detections.json", "ground_truth.json", "scene.json"):
         assert (out / "scene" / name).read_bytes() == (scene / name).read_bytes(), name
+    assert (out / "scan.json").read_bytes() == (tmp_path / "scan.json").read_bytes()
+    for view in (out / "scene" / "views").iterdir():
+        for name in ("depth.npy", "detections.json", "camera.yaml"):
+            assert (view / name).read_bytes() == (scene / "views" / view.name / name).read_bytes()
     for name in ("targets.json", "localisation.json", "obstacles.json"):
         assert (out / "plan" / name).read_bytes() == (tmp_path / "plan" / name).read_bytes(), name
     summary = json.loads((out / "demo.json").read_text())

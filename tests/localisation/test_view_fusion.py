@@ -1,0 +1,99 @@
+"""Joining the scan views' canes to the capture's obstacles (`prunebot.localisation.view_fusion`)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pytest
+
+from prunebot.localisation.view_fusion import (
+    ViewCanes,
+    ViewFusionSettings,
+    distance_to_polyline,
+    fuse_descriptions,
+    resample,
+)
+
+SETTINGS = ViewFusionSettings()
+
+
+def _cane(cane_id: str, start: list[float], end: list[float], radius: float = 0.005) -> Any:
+    points = np.linspace(start, end, 5)
+    return {"id": cane_id, "radius": radius, "points": points.tolist()}
+
+
+def _capture(*canes: Any) -> dict[str, Any]:
+    return {"version": 1, "vine": {"canes": list(canes)}}
+
+
+def test_wood_the_capture_saw_adds_nothing() -> None:
+    capture = _capture(_cane("4", [0.6, 0.0, 0.3], [0.6, 0.0, 0.6]))
+    # The same cane seen from a scan view, its centre line 6 mm off (depth noise, radius).
+    again = _cane("17", [0.606, 0.0, 0.3], [0.606, 0.0, 0.6])
+    fused = fuse_descriptions(capture, [ViewCanes("left", [again])], SETTINGS)
+    assert fused.added == {"left": []}
+    assert fused.description["vine"]["canes"] == capture["vine"]["canes"]
+
+
+def test_a_cane_only_a_scan_view_saw_is_added_whole() -> None:
+    capture = _capture(_cane("4", [0.6, 0.0, 0.3], [0.6, 0.0, 0.6]))
+    unseen = _cane("9", [0.6, 0.2, 0.3], [0.6, 0.2, 0.6], radius=0.007)
+    fused = fuse_descriptions(capture, [ViewCanes("up", [unseen])], SETTINGS)
+    assert fused.added == {"up": ["up/9.0"]}
+    added = fused.description["vine"]["canes"][-1]
+    assert added["id"] == "up/9.0" and added["radius"] == 0.007
+    points = np.asarray(added["points"])
+    assert np.allclose(points[0], [0.6, 0.2, 0.3]) and np.allclose(points[-1], [0.6, 0.2, 0.6])
+    assert np.max(np.linalg.norm(np.diff(points, axis=0), axis=1)) <= SETTINGS.step_m + 1e-12
+
+
+def test_only_the_stretch_the_capture_missed_is_added_and_it_meets_the_seen_part() -> None:
+    # The capture sees the cane's lower half (it leaves the image); the view sees all of it.
+    capture = _capture(_cane("4", [0.6, 0.0, 0.3], [0.6, 0.0, 0.45]))
+    whole = _cane("12", [0.6, 0.0, 0.3], [0.6, 0.0, 0.7])
+    fused = fuse_descriptions(capture, [ViewCanes("right", [whole])], SETTINGS)
+    (added,) = [c for c in fused.description["vine"]["canes"] if c["id"].startswith("right/")]
+    z = np.asarray(added["points"])[:, 2]
+    reach = 2 * 0.005 + SETTINGS.tolerance_m
+    # It starts one sample inside the explained part, so the two pieces overlap ...
+    assert 0.45 < z[0] + SETTINGS.step_m and z[0] <= 0.45 + reach
+    # ... and goes on to the cane's far end.
+    assert z[-1] == pytest.approx(0.7)
+
+
+def test_two_views_that_saw_the_same_unseen_cane_add_it_once() -> None:
+    capture = _capture(_cane("4", [0.6, 0.0, 0.3], [0.6, 0.0, 0.6]))
+    first = _cane("9", [0.6, 0.2, 0.3], [0.6, 0.2, 0.6])
+    second = _cane("3", [0.605, 0.2, 0.3], [0.605, 0.2, 0.6])
+    views = [ViewCanes("left", [first]), ViewCanes("up", [second])]
+    fused = fuse_descriptions(capture, views, SETTINGS)
+    assert fused.added == {"left": ["left/9.0"], "up": []}
+
+
+def test_a_cane_the_capture_saw_in_two_places_adds_the_gap_between_them() -> None:
+    # An occluder hid the middle of the cane in the capture: two pieces, a gap of 10 cm.
+    capture = _capture(
+        _cane("4", [0.6, 0.0, 0.3], [0.6, 0.0, 0.4]), _cane("5", [0.6, 0.0, 0.5], [0.6, 0.0, 0.6])
+    )
+    whole = _cane("12", [0.6, 0.0, 0.3], [0.6, 0.0, 0.6])
+    fused = fuse_descriptions(capture, [ViewCanes("up", [whole])], SETTINGS)
+    assert fused.added == {"up": ["up/12.0"]}
+    z = np.asarray(fused.description["vine"]["canes"][-1]["points"])[:, 2]
+    assert 0.4 < z[0] < 0.43 and 0.47 < z[-1] < 0.5
+
+
+def test_distance_to_a_polyline_and_to_a_single_point() -> None:
+    line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    points = np.array([[0.5, 0.2, 0.0], [1.5, 0.5, 0.0], [-1.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
+    assert np.allclose(distance_to_polyline(points, line), [0.2, 0.5, 1.0, 1.0])
+    assert np.allclose(distance_to_polyline(points[:1], line[:1]), [np.hypot(0.5, 0.2)])
+
+
+def test_resampling_keeps_the_vertices_and_bounds_the_step() -> None:
+    line = np.array([[0.0, 0.0, 0.0], [0.012, 0.0, 0.0], [0.012, 0.003, 0.0]])
+    out = resample(line, 0.005)
+    assert np.allclose(out[0], line[0]) and np.allclose(out[-1], line[-1])
+    assert any(np.allclose(p, line[1]) for p in out)
+    assert np.max(np.linalg.norm(np.diff(out, axis=0), axis=1)) <= 0.005 + 1e-12
+    assert len(resample(line[:1], 0.005)) == 1

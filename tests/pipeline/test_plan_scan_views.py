@@ -1,0 +1,82 @@
+"""`run_plan`'s perceived obstacles with the canes of further views (scan views, `--view`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from prunebot.errors import AssetNotFoundError
+from prunebot.localisation.occupancy import OccupancySettings
+from prunebot.pipeline.plan import INPUT_MODES, PlanInputs, PlanRequest
+from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.progress import no_progress
+from prunebot.robot.model import Robot
+from prunebot.sim.generate import capture_configuration, simulate, write_scene
+from tests.sim.conftest import small_settings
+
+
+@pytest.fixture(scope="module")
+def scene_with_views(tmp_path_factory: pytest.TempPathFactory, ur5: Robot) -> Path:
+    settings = small_settings(camera={"width_px": 480, "height_px": 270})
+    q = capture_configuration(ur5, settings)
+    views = [
+        ("left", q + np.array([0.15, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        ("up", q + np.array([0.0, -0.08, 0.0, 0.0, 0.0, 0.0])),
+    ]
+    out = tmp_path_factory.mktemp("scene")
+    write_scene(simulate(settings, seed=2, robot=ur5, views=views), settings, out)
+    return out
+
+
+def _inputs(scene: Path, settings: PlanningSettings | None = None, **extra: object) -> PlanInputs:
+    request = PlanRequest(
+        None, None, settings or PlanningSettings(), scene=scene, obstacles="perceived", **extra
+    )
+    return INPUT_MODES["scene"](request, no_progress)
+
+
+def _from_view(inputs: PlanInputs, view: str) -> list[str]:
+    return [p.name for p in inputs.obstacles.pieces if p.name.startswith(f"vine/{view}/")]
+
+
+def test_the_scene_s_scan_views_add_the_wood_the_capture_did_not_see(
+    scene_with_views: Path,
+) -> None:
+    inputs = _inputs(scene_with_views)
+    added = _from_view(inputs, "left") + _from_view(inputs, "up")
+    assert added, "the views see wood beyond the capture's image"
+    (note,) = [n for n in inputs.notes if "scan view" in n]
+    assert note.startswith("obstacles from 2 scan views:")
+    ids = [c["id"] for c in inputs.obstacle_description["vine"]["canes"]]
+    assert any(i.startswith(("left/", "up/")) for i in ids)
+    # The capture's own canes keep their ids: the targets' canes are among them.
+    assert {t.cane_id for t in inputs.targets} <= set(ids)
+
+    alone = _inputs(scene_with_views, views=())
+    assert not _from_view(alone, "left") and not _from_view(alone, "up")
+    assert not [n for n in alone.notes if "scan view" in n]
+    assert len(alone.obstacles) < len(inputs.obstacles)
+
+
+def test_views_named_in_the_request_replace_the_scene_s(scene_with_views: Path) -> None:
+    inputs = _inputs(scene_with_views, views=(scene_with_views / "views" / "up",))
+    assert not _from_view(inputs, "left")
+    assert any("from 1 scan view" in n for n in inputs.notes)
+    assert scene_with_views / "views" / "up" / "depth.npy" in inputs.files
+    with pytest.raises(AssetNotFoundError, match="view folder"):
+        _inputs(scene_with_views, views=(scene_with_views / "views" / "none",))
+
+
+def test_the_unseen_space_is_carved_by_every_view(scene_with_views: Path) -> None:
+    on = PlanningSettings(occupancy=OccupancySettings(enabled=True))
+    with_views = _inputs(scene_with_views, on)
+    alone = _inputs(scene_with_views, on, views=())
+
+    def blocked(inputs: PlanInputs) -> int:
+        (tree,) = [p for p in inputs.obstacles.pieces if p.name == "unseen/octree"]
+        return len(tree.geometry.toBoxes())  # the occupied and unknown cells away from the cuts
+
+    # Space one view leaves unseen another sees free: fewer blocked cells.
+    assert blocked(with_views) < blocked(alone)

@@ -1,0 +1,100 @@
+"""The scan views of a station (`prunebot.planning.scan_views`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.scan_views import (
+    ScanPlan,
+    ScanSettings,
+    ScanView,
+    plan_scan,
+    view_camera_pose,
+)
+from prunebot.planning.timing import Limits
+from prunebot.planning.vine_obstacles import VineObstacles, box_piece, floor_piece
+from prunebot.robot.model import Robot
+from prunebot.settings import load_settings
+from prunebot.sim.vine_settings import SimSettings
+
+DT = 0.008
+STEP = math.radians(1.0)
+
+
+@pytest.fixture(scope="module")
+def q_capture(ur5: Robot) -> np.ndarray:
+    return np.asarray(load_settings(SimSettings).camera.capture_q["ur5_shear"], dtype=float)
+
+
+def _scan(
+    robot: Robot, q: np.ndarray, settings: ScanSettings, obstacles: VineObstacles
+) -> ScanPlan:
+    checker = CollisionChecker(robot, obstacles)
+    return plan_scan(
+        robot, q, checker, settings, limits=Limits.of(robot.limits), dt=DT, check_step_rad=STEP
+    )
+
+
+def test_a_view_moves_the_camera_in_the_image_plane_and_looks_at_the_aim_point() -> None:
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]  # looking along +x
+    T[:3, 3] = [0.2, 0.1, 0.3]
+    assert np.allclose(view_camera_pose(T, ScanView(name="c"), 0.45), T)
+    left_up = view_camera_pose(T, ScanView(name="lu", right_m=-0.1, up_m=0.05), 0.45)
+    # Right in the image is the base's -y, up is +z.
+    assert np.allclose(left_up[:3, 3], [0.2, 0.2, 0.35])
+    aim = T[:3, 3] + 0.45 * T[:3, 2]
+    ray = aim - left_up[:3, 3]
+    assert np.allclose(left_up[:3, 2], ray / np.linalg.norm(ray))
+    assert left_up[:3, 1] @ np.array([0.0, 0.0, 1.0]) < 0.0  # image-up stays up
+
+
+def test_the_ur5_reaches_the_shipped_views_with_its_camera(
+    ur5: Robot, q_capture: np.ndarray
+) -> None:
+    views = [ScanView(name="left", right_m=-0.15), ScanView(name="up", up_m=0.15)]
+    scan = _scan(ur5, q_capture, ScanSettings(views=views), VineObstacles((floor_piece(-0.8),)))
+    assert [v.name for v in scan.views] == ["left", "up"] and scan.skipped == {}
+    T_capture = np.asarray(ur5.camera_pose(q_capture).homogeneous)
+    for view, wanted in zip(scan.views, views, strict=True):
+        reached = np.asarray(ur5.camera_pose(view.q).homogeneous)
+        expected = view_camera_pose(T_capture, wanted, 0.45)
+        assert np.allclose(view.T_base_camera, expected)
+        assert np.linalg.norm(reached[:3, 3] - expected[:3, 3]) <= 0.002
+        assert np.allclose(reached[:3, :3], expected[:3, :3], atol=1e-3)
+        assert np.all(view.q >= ur5.limits.lower) and np.all(view.q <= ur5.limits.upper)
+        assert view.move_s > 0.0
+    # The moves out, between the views and back to the capture configuration.
+    assert scan.scan_time_s > sum(v.move_s for v in scan.views)
+    data = scan.to_dict()
+    assert [v["name"] for v in data["views"]] == ["left", "up"]
+
+
+def test_views_out_of_reach_or_colliding_are_left_out_and_the_scan_goes_on(
+    ur5: Robot, q_capture: np.ndarray
+) -> None:
+    T_capture = np.asarray(ur5.camera_pose(q_capture).homogeneous)
+    up = ScanView(name="up", up_m=0.15)
+    camera_up = view_camera_pose(T_capture, up, 0.45)[:3, 3]
+    # A post where the "up" view's camera would be; "far" asks for 2 m of reach.
+    post = box_piece(camera_up, np.array([0.1, 0.1, 0.1]), name="post")
+    views = [ScanView(name="far", up_m=0.5, right_m=0.5), up, ScanView(name="left", right_m=-0.15)]
+    scan = _scan(ur5, q_capture, ScanSettings(views=views), VineObstacles((post,)))
+    assert [v.name for v in scan.views] == ["left"]
+    assert set(scan.skipped) == {"far", "up"}
+    assert "collision" in scan.skipped["up"] and "post" in scan.skipped["up"]
+    assert "reach" in scan.skipped["far"] or "missed" in scan.skipped["far"]
+
+
+def test_no_views_no_scan(ur5: Robot, q_capture: np.ndarray) -> None:
+    scan = _scan(ur5, q_capture, ScanSettings(), VineObstacles())
+    assert scan.views == () and scan.skipped == {} and scan.scan_time_s == 0.0
+
+
+def test_view_names_must_be_folder_names() -> None:
+    with pytest.raises(ValueError, match="name"):
+        ScanView(name="../up")

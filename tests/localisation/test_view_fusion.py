@@ -1,4 +1,4 @@
-"""Joining the scan views' canes to the capture's obstacles (`prunebot.localisation.view_fusion`)."""
+"""Joining the scan views' canes to the capture's obstacles (`localisation.view_fusion`)."""
 
 from __future__ import annotations
 
@@ -57,7 +57,7 @@ def test_only_the_stretch_the_capture_missed_is_added_and_it_meets_the_seen_part
     z = np.asarray(added["points"])[:, 2]
     reach = 2 * 0.005 + SETTINGS.tolerance_m
     # It starts one sample inside the explained part, so the two pieces overlap ...
-    assert 0.45 < z[0] + SETTINGS.step_m and z[0] <= 0.45 + reach
+    assert z[0] + SETTINGS.step_m > 0.45 and z[0] <= 0.45 + reach
     # ... and goes on to the cane's far end.
     assert z[-1] == pytest.approx(0.7)
 

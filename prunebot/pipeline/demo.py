@@ -18,11 +18,18 @@ frame's y, `DemoOptions.stations_m`). Every station sees the same vine (the same
 localised cuts that lie within `same_cut_distance_m` of a cut planned at an earlier station
 (compared in the row frame). Each station's plan starts and ends at its capture configuration.
 
-Output folder layout, one station: scene/ (as `prunebot sim generate`), segmentation.json (with
-weights), plan/ (as `prunebot plan`), validation/ (as `prunebot validate`), demo.json (the
-summary). Several stations: stations/<k>/{scene,segmentation.json,plan,validation} for station
-k = 0, 1, ... in the order given, and one demo.json with the per-station and merged figures
-(the funnel of each station and the merged one included).
+Before its capture each station plans its scan (`planning.scan`: further eye-in-hand views,
+`prunebot.planning.scan_views`, checked against the row's trellis and the ground); the
+simulator renders the capture and the views, the planner fuses the views' canes into the
+perceived obstacles, and the scan's moves are replayed against the true scene like the plan
+(`prunebot.validation.scan_check`): a contact there fails the station.
+
+Output folder layout, one station: scene/ (as `prunebot sim generate`, with views/<name>/),
+scan.json (the scan plan), segmentation.json (with weights), plan/ (as `prunebot plan`),
+validation/ (as `prunebot validate`, and scan_report.json), demo.json (the summary). Several
+stations: stations/<k>/{scene,scan.json,segmentation.json,plan,validation} for station k = 0, 1,
+... in the order given, and one demo.json with the per-station and merged figures (the funnel of
+each station and the merged one included).
 """
 
 from __future__ import annotations
@@ -340,7 +347,7 @@ class DemoSummary:
         selected: cuts perception selected; localised: those lifted to 3D (summed over the
             stations: a cut two stations see counts twice; the oracle: its targets, both).
         planned: cuts in the plans; validated: planned cuts that passed validation (summed).
-        plan_passed: every station's plan passed validation.
+        plan_passed: every station's plan and scan passed validation (no scan contact).
         planning_time_s: perception + localisation + planning; execution_time_s: the
             trajectories (both summed over the stations).
         wall_time_s: the whole demo.
@@ -444,6 +451,7 @@ def _run_station(
         seed, robot, settings, folder, weights=weights, exclude=exclude, progress=progress
     )
     report = _validate(folder / "plan", scene_dir, settings, folder / "validation", progress)
+    scan_reasons = _validate_scan(folder, scene_dir, settings)
     funnel = station_funnel(
         StationFiles(scene_dir, folder / "plan", folder / "validation" / "report.json"),
         funnel_settings(settings.validation),
@@ -464,11 +472,11 @@ def _run_station(
         planned_earlier=before,
         planned=view.planned,
         validated=view.validated,
-        plan_passed=view.plan_passed,
+        plan_passed=view.plan_passed and not scan_reasons,
         planning_time_s=view.planning_time_s,
         execution_time_s=view.execution_time_s,
         wall_time_s=view.wall_time_s,
-        errors=view.errors,
+        errors=view.errors + scan_reasons,
         cuts=cuts,
         funnel=funnel,
         **_scan_figures(folder / "scan.json"),
@@ -832,6 +840,22 @@ def _validate(
             report = write_media(validator, report, out, progress=progress)
     report.save(out / "report.json")
     return report
+
+
+def _validate_scan(folder: Path, scene_dir: Path, settings: DemoSettings) -> list[str]:
+    """Replay the station's scan (folder/scan.json, if any) against the scene; its contacts.
+
+    Writes folder/validation/scan_report.json.
+    """
+    scan_file = folder / "scan.json"
+    if not scan_file.is_file():
+        return []
+    # PyBullet: imported where a scan is validated.
+    from prunebot.validation.scan_check import check_scan
+
+    checked = check_scan(scan_file, scene_dir, settings.validation)
+    write_json(folder / "validation" / "scan_report.json", checked.to_dict(), indent=2, end="\n")
+    return checked.reasons()
 
 
 def _summary(

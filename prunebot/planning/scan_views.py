@@ -17,8 +17,10 @@ capture configuration, the way that move came, and out again) against the scene 
 the vine is seen (the row description's trellis and the floor), densely, at the transits' check
 step. A view that cannot be reached, or whose configuration or move collides, is left out
 with its reason and the scan goes on from the last view taken. The scan starts and ends at the
-capture configuration; each move is a jerk-limited rest-to-rest motion (ruckig) within the
-robot's limits (`planning.timing` scales), and the scan time is the sum of their durations.
+capture configuration (straight from the last view when that move is free, else back the way the
+scan came); each move is a jerk-limited rest-to-rest motion (ruckig) within the robot's limits
+(`planning.timing` scales), and the scan time is the sum of their durations. scan.json
+(`ScanPlan.to_dict`) keeps every view's route, so the moves can be replayed and validated.
 """
 
 from __future__ import annotations
@@ -61,11 +63,21 @@ class ScanSettings(Settings):
 
 @dataclass(frozen=True)
 class PlannedView:
-    """A scan view taken: its configuration [rad] and camera pose T_base_camera (4, 4)."""
+    """A scan view taken.
+
+    Attributes:
+        name: the view's name.
+        q: its configuration [rad], shape (nq,).
+        T_base_camera: its camera pose, shape (4, 4).
+        route: the configurations the move there passes, from the one before, shape (K, nq).
+        move_s: the move's duration [s] (rest to rest through `route`).
+
+    """
 
     name: str
     q: np.ndarray
     T_base_camera: np.ndarray
+    route: np.ndarray
     move_s: float
 
 
@@ -77,12 +89,14 @@ class ScanPlan:
         views: the views taken (the capture not included).
         skipped: view name -> why it was left out.
         scan_time_s: the moves capture -> views -> capture [s].
+        return_route: the move from the last view back to the capture, shape (K, nq).
 
     """
 
     views: tuple[PlannedView, ...]
     skipped: dict[str, str] = field(default_factory=dict)
     scan_time_s: float = 0.0
+    return_route: np.ndarray | None = None
 
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready dictionary (scan.json)."""
@@ -92,10 +106,12 @@ class ScanPlan:
                     "name": v.name,
                     "q": [float(x) for x in v.q],
                     "T_base_camera": np.asarray(v.T_base_camera).tolist(),
+                    "route": np.asarray(v.route).tolist(),
                     "move_s": v.move_s,
                 }
                 for v in self.views
             ],
+            "return_route": None if self.return_route is None else self.return_route.tolist(),
             "skipped": dict(self.skipped),
             "scan_time_s": self.scan_time_s,
         }
@@ -143,11 +159,14 @@ def plan_scan(
             skipped[view.name] = route
             continue
         move = sum(rest_to_rest(a, b, limits, dt=dt).duration for a, b in itertools.pairwise(route))
-        taken.append(PlannedView(view.name, found, T_view, move))
+        taken.append(PlannedView(view.name, found, T_view, np.array(route), move))
         q_here = found
-    back = rest_to_rest(q_here, q_capture, limits, dt=dt).duration if taken else 0.0
-    total = sum(v.move_s for v in taken) + back
-    return ScanPlan(tuple(taken), skipped, float(total))
+    if not taken:
+        return ScanPlan((), skipped)
+    back = _way_back(checker, taken, q_capture, check_step_rad)
+    duration = sum(rest_to_rest(a, b, limits, dt=dt).duration for a, b in itertools.pairwise(back))
+    total = sum(v.move_s for v in taken) + duration
+    return ScanPlan(tuple(taken), skipped, float(total), back)
 
 
 def _reach(
@@ -168,6 +187,22 @@ def _reach(
     if error > settings.position_tolerance_m:
         return f"camera pose missed by {error * 1000:.1f} mm"
     return np.asarray(result.q, dtype=float)
+
+
+def _way_back(
+    checker: CollisionChecker,
+    taken: list[PlannedView],
+    q_capture: np.ndarray,
+    check_step_rad: float,
+) -> np.ndarray:
+    """From the last view to the capture: straight when free, else the way the scan came."""
+    q_last = taken[-1].q
+    if _move_problem(checker, q_last, q_capture, check_step_rad) is None:
+        return np.vstack([q_last, q_capture])
+    came = np.vstack([taken[0].route] + [v.route[1:] for v in taken[1:]])
+    back = came[::-1]
+    keep = np.r_[True, np.any(back[1:] != back[:-1], axis=1)]
+    return np.asarray(back[keep])
 
 
 def _route(

@@ -107,6 +107,12 @@ def test_the_demo_scans_each_station_and_plans_with_the_views(single_view: DemoR
     assert f"({len(taken)} views)" in single_view.printed
     plan = json.loads((out / "plan" / "plan.json").read_text())
     assert any(f"from {len(taken)} scan view" in note for note in plan["notes"])
+    # The scan's moves were replayed against the true scene; a contact would fail the station.
+    checked = json.loads((out / "validation" / "scan_report.json").read_text())
+    assert checked["moves"][: len(taken)] == taken
+    contact_lines = [e for e in summary["errors"] if e.startswith("scan: contact")]
+    assert len(contact_lines) == len(checked["contacts"])
+    assert checked["passed"] == (not contact_lines)
 
 
 def test_one_station_reproduces_the_single_view(single_view: DemoRun, tmp_path: Path) -> None:

@@ -91,6 +91,11 @@ class VineOutcome:
     wrong_causes: dict[str, int] = field(default_factory=dict)
     losses: list[dict[str, Any]] = field(default_factory=list)
     """Every true cut not done: its point and cane ids, stage, reason, station and target."""
+    contact_plans: int = 0
+    """Stations whose plan, replayed against the true scene, had a forbidden contact."""
+    scan_contacts: int = 0
+    """Forbidden contacts of the stations' scan moves (validation/scan_report.json)."""
+    scan_time_s: float = 0.0
 
 
 def row_options(row: str, config: Path | None = None, stations: list[float] | None = None) -> Any:
@@ -125,6 +130,7 @@ def run_one(
     with tempfile.TemporaryDirectory() as folder:
         settings = demo_settings(options, planning_config=planning_config)
         summary = run_demo(seed=seed, robot=Robot.load(robot), out=Path(folder), settings=settings)
+        contact_plans, scan_contacts = _contacts(Path(folder))
     cuts = [cut for station in summary.stations for cut in station.cuts]
     funnel = summary.funnel
     if funnel is None:
@@ -150,7 +156,22 @@ def run_one(
         closings=dict(funnel.closings),
         wrong_causes=dict(funnel.wrong_cuts),
         losses=[_loss(fate) for fate in funnel.fates if fate.stage != "done"],
+        contact_plans=contact_plans,
+        scan_contacts=scan_contacts,
+        scan_time_s=summary.scan_time_s,
     )
+
+
+def _contacts(folder: Path) -> tuple[int, int]:
+    """Stations with a forbidden plan contact, and the scans' contacts, from the demo's files."""
+    plans = 0
+    for report in folder.rglob("validation/report.json"):
+        contacts = json.loads(report.read_text())["clearance"]["contacts"]
+        plans += any(not c["allowed"] for c in contacts)
+    scans = sum(
+        len(json.loads(r.read_text())["contacts"]) for r in folder.rglob("scan_report.json")
+    )
+    return plans, scans
 
 
 def _loss(fate: Any) -> dict[str, Any]:
@@ -196,6 +217,9 @@ def aggregate(outcomes: list[VineOutcome]) -> dict[str, Any]:
         "wrong_cuts": sum(o.wrong_cuts for o in outcomes),
         "false_cuts": sum(o.false_cuts for o in outcomes),
         "repeats": sum(o.repeats for o in outcomes),
+        "contact_plans": sum(o.contact_plans for o in outcomes),
+        "scan_contacts": sum(o.scan_contacts for o in outcomes),
+        "median_scan_time_s": statistics.median(o.scan_time_s for o in outcomes),
         "funnel": {stage: stages.get(stage, 0) for stage in STAGES},
         "funnel_reasons": _summed(outcomes, "reasons"),
         "closings": _summed(outcomes, "closings"),
@@ -207,9 +231,9 @@ def aggregate(outcomes: list[VineOutcome]) -> dict[str, Any]:
 
 
 def summary_table(rows: dict[str, dict[str, Any]]) -> Table:
-    """Per row: true cuts (visible), done, share of visible, wrong cuts, the funnel stages."""
+    """Per row: true cuts (visible), done, share of visible, wrong cuts, contacts, the funnel."""
     table = Table("input", "vines", "true\n(visible)", title="prunebot demo: the funnel")
-    for column in ("done", "share of\nvisible", "wrong\ncuts"):
+    for column in ("done", "share of\nvisible", "wrong\ncuts", "contact\nplans"):
         table.add_column(column, justify="right")
     for header in STAGE_HEADERS.values():
         table.add_column(header, justify="right")
@@ -222,6 +246,7 @@ def summary_table(rows: dict[str, dict[str, Any]]) -> Table:
             str(row["done"]),
             f"{100 * row['done_share_of_visible']:.1f} %",
             str(row["wrong_cuts"]),
+            str(row["contact_plans"] + row["scan_contacts"]),
             *(str(row["funnel"][stage]) for stage in STAGE_HEADERS),
             f"{row['median_wall_time_s']:.1f}",
         )

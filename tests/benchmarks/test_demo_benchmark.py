@@ -49,6 +49,13 @@ def test_the_benchmark_has_three_rows_with_the_funnel(report: dict) -> None:  # 
         assert len(vine["losses"]) == vine["true_cuts"] - vine["done"]
         assert all(loss["stage"] in STAGES and loss["stage"] != "done" for loss in vine["losses"])
         assert summary["vines"] == 1
+        assert 0 <= vine["contact_plans"] <= vine["stations"] and vine["scan_contacts"] >= 0
+        # The perceiving rows scan each station; the oracle perceives nothing and takes no scan.
+        assert (vine["scan_time_s"] > 0.0) == (vine["row"] != "oracle")
+    for row in report["summary"].values():
+        assert row["contact_plans"] == sum(
+            v["contact_plans"] for v in report["vines"] if report["summary"][v["row"]] is row
+        )
 
 
 def test_one_row_with_other_planning_settings(tmp_path) -> None:  # type: ignore[no-untyped-def]

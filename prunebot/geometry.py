@@ -94,3 +94,18 @@ def transform_points(T: np.ndarray, points: np.ndarray) -> np.ndarray:
 def wrap_angle(angle_rad: float, *, period_rad: float = 2.0 * math.pi) -> float:
     """`angle_rad` wrapped into [-period / 2, period / 2)."""
     return float((angle_rad + period_rad / 2.0) % period_rad - period_rad / 2.0)
+
+
+def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
+    """Distance [m] of each of `points` (N, 3) to the polyline `line` (M, 3; M = 1: a point)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    line = np.asarray(line, dtype=float).reshape(-1, 3)
+    if len(line) == 1:
+        return np.asarray(np.linalg.norm(points - line[0], axis=1))
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
+    rel = points[:, None, :] - a[None, :, :]
+    t = np.clip(np.einsum("nij,ij->ni", rel, ab) / length2, 0.0, 1.0)
+    nearest = a[None, :, :] + t[..., None] * ab[None, :, :]
+    return np.asarray(np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1))

@@ -9,6 +9,7 @@ from pydantic import ValidationError
 
 from prunebot.geometry import (
     Pose,
+    distance_to_polyline,
     matrix_from_quaternion,
     quaternion_xyzw,
     rotation_z,
@@ -70,3 +71,10 @@ def test_wrap_angle_range(angle: float) -> None:
     wrapped = wrap_angle(angle)
     assert -math.pi <= wrapped < math.pi
     assert math.isclose(math.cos(wrapped), math.cos(angle), abs_tol=1e-9)
+
+
+def test_distance_to_a_polyline_and_to_a_single_point() -> None:
+    line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    points = np.array([[0.5, 0.2, 0.0], [1.5, 0.5, 0.0], [-1.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
+    assert np.allclose(distance_to_polyline(points, line), [0.2, 0.5, 1.0, 1.0])
+    assert np.allclose(distance_to_polyline(points[:1], line[:1]), [np.hypot(0.5, 0.2)])

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
+from prunebot.geometry import distance_to_polyline
 from prunebot.settings import Settings
 
 
@@ -133,16 +134,3 @@ def resample(points: np.ndarray, step_m: float) -> np.ndarray:
         t = np.arange(1, n + 1)[:, None] / n
         out.append(a + (b - a) * t)
     return np.vstack(out)
-
-
-def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
-    """Distance [m] of each of `points` (N, 3) to the polyline `line` (M, 3; M = 1: a point)."""
-    if len(line) == 1:
-        return np.asarray(np.linalg.norm(points - line[0], axis=1))
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-    rel = points[:, None, :] - a[None, :, :]
-    t = np.clip(np.einsum("nij,ij->ni", rel, ab) / length2, 0.0, 1.0)
-    nearest = a[None, :, :] + t[..., None] * ab[None, :, :]
-    return np.asarray(np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1))

@@ -53,6 +53,7 @@ from prunebot.formats.json_files import read_json
 from prunebot.formats.plan_folder import check_plan_schema
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget, load_targets
+from prunebot.geometry import distance_to_polyline
 from prunebot.perception.coco import load_coco
 from prunebot.sim.cut_regions import (
     BUD_CLEARANCE_M,
@@ -583,23 +584,10 @@ def _arc_length_at(line: np.ndarray, arcs: np.ndarray, q: np.ndarray) -> float:
     return float(arcs[k] + t[k] * (arcs[k + 1] - arcs[k]))
 
 
-def _distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
-    """Distance [m] of each of `points` (n, 3) to the polyline `line` (K, 3)."""
-    if len(line) == 1:
-        return np.asarray(np.linalg.norm(points - line[0], axis=1))
-    a, b = line[:-1][None], line[1:][None]
-    ab = b - a
-    length2 = np.einsum("...j,...j->...", ab, ab)
-    ap = points[:, None, :] - a
-    t = np.clip(np.einsum("...j,...j->...", ap, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
-    nearest = a + t[..., None] * ab
-    return np.asarray(np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1))
-
-
 def _distance_to_cane(region: CutRegion, cane_id: int, view: _StationView) -> float:
     """How near the localised region's valid interval comes to the true cane's centre line [m]."""
     points_base, _ = view.cane_base(cane_id)
-    return float(_distance_to_polyline(_interval_samples(region), points_base).min())
+    return float(distance_to_polyline(_interval_samples(region), points_base).min())
 
 
 # --- wrong cuts -------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ import numpy as np
 from prunebot.closing import Closing
 from prunebot.errors import NotFoundError, RobotMismatchError
 from prunebot.formats.plan_folder import LoadedPlan, PlanCut, load_plan
+from prunebot.geometry import distance_to_polyline
 from prunebot.native_output import quiet_native_stderr
 from prunebot.progress import ProgressCallback, no_progress
 from prunebot.resources import resolve_robot_file
@@ -350,7 +351,7 @@ class Validator(Closing):
         offset = (
             None
             if centreline is None
-            else _distance_to_polyline(T_base_tcp[:3, 3], centreline.points_base)
+            else float(distance_to_polyline(T_base_tcp[:3, 3], centreline.points_base)[0])
         )
         if reference is None:
             return {
@@ -461,15 +462,6 @@ class Validator(Closing):
             passed=not reasons,
             reasons=reasons,
         )
-
-
-def _distance_to_polyline(point: np.ndarray, polyline: np.ndarray) -> float:
-    """Distance [m] from `point` (3,) to the segments of `polyline` (k, 3)."""
-    a, b = polyline[:-1], polyline[1:]
-    ab = b - a
-    lengths = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-    s = np.clip(np.einsum("ij,ij->i", point - a, ab) / lengths, 0.0, 1.0)
-    return float(np.min(np.linalg.norm(a + s[:, None] * ab - point, axis=1)))
 
 
 def _triple(v: np.ndarray) -> tuple[float, float, float]:

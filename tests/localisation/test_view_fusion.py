@@ -10,7 +10,6 @@ import pytest
 from prunebot.localisation.view_fusion import (
     ViewCanes,
     ViewFusionSettings,
-    distance_to_polyline,
     fuse_descriptions,
     resample,
 )
@@ -81,13 +80,6 @@ def test_a_cane_the_capture_saw_in_two_places_adds_the_gap_between_them() -> Non
     assert fused.added == {"up": ["up/12.0"]}
     z = np.asarray(fused.description["vine"]["canes"][-1]["points"])[:, 2]
     assert 0.4 < z[0] < 0.43 and 0.47 < z[-1] < 0.5
-
-
-def test_distance_to_a_polyline_and_to_a_single_point() -> None:
-    line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
-    points = np.array([[0.5, 0.2, 0.0], [1.5, 0.5, 0.0], [-1.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
-    assert np.allclose(distance_to_polyline(points, line), [0.2, 0.5, 1.0, 1.0])
-    assert np.allclose(distance_to_polyline(points[:1], line[:1]), [np.hypot(0.5, 0.2)])
 
 
 def test_resampling_keeps_the_vertices_and_bounds_the_step() -> None:

@@ -181,7 +181,7 @@ def _print(summary: DemoSummary, out: Path, console: Console) -> None:
     where = f", {len(summary.stations)} stations" if several else ""
     console.print(f"[bold]prunebot demo[/bold]: {summary.robot}, seed {summary.seed}{where}")
     console.print(table)
-    views = sum(s.scan_views for s in summary.stations)
+    views = sum(s.scan_views for s in summary.stations)  # scene/scan.json of each station
     scan = f"scan {summary.scan_time_s:.1f} s ({views} views), " if views else ""
     console.print(
         f"{scan}planning {summary.planning_time_s:.1f} s, execution "
@@ -193,8 +193,5 @@ def _print(summary: DemoSummary, out: Path, console: Console) -> None:
         console.print(f"funnel: {funnel_line(summary.funnel)}", highlight=False)
     for error in summary.errors:
         console.print(f"  {error}")
-    if several:
-        layout = "stations/<k>/{scene,plan,validation" + (",scan.json}/" if views else "}/")
-    else:
-        layout = "scene/, plan/, validation/" + (", scan.json" if views else "")
+    layout = "stations/<k>/{scene,plan,validation}/" if several else "scene/, plan/, validation/"
     console.print(f"artefacts in {out}: {layout}, demo.json")

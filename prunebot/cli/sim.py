@@ -84,22 +84,45 @@ def generate_command(
     config: ConfigOption = None,
     preset: PresetOption = None,
     force: ForceOption = False,
+    scan: Annotated[
+        bool,
+        typer.Option(
+            "--scan/--no-scan",
+            help="Also plan and render the scan views of planning.scan (views/, scan.json).",
+        ),
+    ] = False,
+    planning_config: Annotated[
+        Path | None,
+        typer.Option("--planning-config", help="Planning settings YAML (the scan views)."),
+    ] = None,
 ) -> None:
-    """Grow, render and label one vine; write the scene folder."""
-    from prunebot.sim.generate import check_output_dir, simulate, write_scene
+    """Grow, render and label one vine; write the scene folder.
+
+    With --scan the arm's scan views (planning.scan) are planned from the capture configuration
+    and rendered too, as `prunebot demo` does at each station.
+    """
+    from prunebot.pipeline.station_scan import simulate_station
+    from prunebot.planning.planning_settings import PlanningSettings
+    from prunebot.sim.generate import check_output_dir
 
     value = parse_seed(seed)
-    settings, model, robot_dir, inputs = _load(robot, config, preset)
+    settings, model, _, inputs = _load(robot, config, preset)
+    if planning_config is not None:
+        inputs.append(planning_config)
+    planning = load_settings(PlanningSettings, planning_config)
     check_output_dir(out, force=force, inputs=tuple(inputs))
     start = time.perf_counter()
-    capture = simulate(settings, seed=value, robot=model, robot_dir=robot_dir)
-    write_scene(capture, settings, out)
+    capture, plan = simulate_station(value, model, settings, planning, out, scan=scan)
     cuts = capture.truth.cuts
+    views = f", {len(plan.views)} scan views ({plan.scan_time_s:.1f} s)" if scan else ""
     Console().print(
         f"seed {value}: {len(capture.vine.canes)} canes, {len(capture.vine.nodes)} nodes, "
         f"{len(capture.segmentation.instances)} visible instances, {len(cuts)} true cuts "
-        f"({sum(c.visible for c in cuts)} visible); {time.perf_counter() - start:.1f} s -> {out}"
+        f"({sum(c.visible for c in cuts)} visible){views}; "
+        f"{time.perf_counter() - start:.1f} s -> {out}"
     )
+    for name, reason in plan.skipped.items():
+        Console().print(f"  scan view {name} left out: {reason}")
 
 
 @sim_app.command("dataset")

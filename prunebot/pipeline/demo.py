@@ -24,12 +24,12 @@ simulator renders the capture and the views, the planner fuses the views' canes 
 perceived obstacles, and the scan's moves are replayed against the true scene like the plan
 (`prunebot.validation.scan_check`): a contact there fails the station.
 
-Output folder layout, one station: scene/ (as `prunebot sim generate`, with views/<name>/),
-scan.json (the scan plan), segmentation.json (with weights), plan/ (as `prunebot plan`),
+Output folder layout, one station: scene/ (as `prunebot sim generate --scan`: with views/<name>/
+and scan.json, the scan plan), segmentation.json (with weights), plan/ (as `prunebot plan`),
 validation/ (as `prunebot validate`, and scan_report.json), demo.json (the summary). Several
-stations: stations/<k>/{scene,scan.json,segmentation.json,plan,validation} for station k = 0, 1,
-... in the order given, and one demo.json with the per-station and merged figures (the funnel of
-each station and the merged one included).
+stations: stations/<k>/{scene,segmentation.json,plan,validation} for station k = 0, 1, ... in the
+order given, and one demo.json with the per-station and merged figures (the funnel of each
+station and the merged one included).
 """
 
 from __future__ import annotations
@@ -49,7 +49,6 @@ from pydantic import Field, field_validator
 from prunebot.errors import InvalidInputError, PrunebotError
 from prunebot.formats.ground_truth import GroundTruthCut, load_ground_truth
 from prunebot.formats.json_files import read_json, write_json
-from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, WireLine
 from prunebot.formats.targets import CutTarget, save_targets
 from prunebot.geometry import Pose
 from prunebot.perception.coco import segmentation_to_coco_results
@@ -65,12 +64,8 @@ from prunebot.pipeline.funnel import (
 )
 from prunebot.pipeline.oracle import oracle_inputs
 from prunebot.pipeline.plan import PlannedVine, PlanRequest, plan_inputs, run_plan
-from prunebot.planning.collision_world import CollisionChecker
+from prunebot.pipeline.station_scan import SCAN_FILE, sim_row_description, simulate_station
 from prunebot.planning.planning_settings import PlanningSettings
-from prunebot.planning.scan_views import ScanPlan, plan_scan
-from prunebot.planning.timing import Limits
-from prunebot.planning.trellis_obstacles import trellis_obstacles
-from prunebot.planning.vine_obstacles import VineObstacles, floor_piece
 from prunebot.progress import ProgressCallback, no_progress
 from prunebot.robot.model import Robot
 from prunebot.settings import (
@@ -81,8 +76,7 @@ from prunebot.settings import (
     shipped_settings_path,
     validate_settings,
 )
-from prunebot.sim.growth import build_trellis
-from prunebot.sim.vine_settings import SimSettings, TrellisSettings
+from prunebot.sim.vine_settings import SimSettings
 from prunebot.validation.settings import ValidationSettings
 
 logger = logging.getLogger(__name__)
@@ -312,7 +306,7 @@ class StationSummary:
         planned_earlier: localised cuts left out because an earlier station planned them.
         cuts: the planned cuts, in execution order.
         funnel: where each true cut was lost at this station (`prunebot.pipeline.funnel`).
-        scan_views: the scan views taken (scan.json); scan_time_s: the scan's moves [s].
+        scan_views: the scan views taken (scene/scan.json); scan_time_s: the scan's moves [s].
 
     """
 
@@ -479,7 +473,7 @@ def _run_station(
         errors=view.errors + scan_reasons,
         cuts=cuts,
         funnel=funnel,
-        **_scan_figures(folder / "scan.json"),
+        **_scan_figures(scene_dir / SCAN_FILE),
     )
     done = [_EarlierCut(k, c.cut_id, np.array(c.p_row)) for c in cuts]
     return _StationRun(station, done, truth)
@@ -512,7 +506,7 @@ def plan_station(
     planned (`_plan_oracle`). Returns the scene folder and the plan.
     """
     folder.mkdir(parents=True, exist_ok=True)
-    scene_dir, _ = _simulate(seed, robot, settings, folder, progress)
+    scene_dir = _simulate(seed, robot, settings, folder, progress)
     if settings.options.inputs == "oracle":
         plan = _plan_oracle(scene_dir, robot, settings, folder / "plan", exclude, progress)
         return scene_dir, plan
@@ -653,62 +647,17 @@ def _simulate(
     settings: DemoSettings,
     folder: Path,
     progress: ProgressCallback,
-) -> tuple[Path, ScanPlan]:
-    """Plan the station's scan, then render the capture and the scan views into folder/scene.
+) -> Path:
+    """Plan the station's scan, render the capture and the scan views into folder/scene.
 
-    The scan plan goes to folder/scan.json. The oracle inputs (nothing is perceived) and a
-    fixed camera (it cannot move) take no scan.
+    See `simulate_station`; the oracle inputs (nothing is perceived) take no scan.
     """
-    # PyBullet: imported where a vine is simulated.
-    from prunebot.sim.generate import capture_configuration, simulate, write_scene
-
     progress("simulation", 0, 1)
-    sim = settings.sim
-    scan = ScanPlan(())
-    eye_in_hand = sim.camera.mount == "eye_in_hand"
-    if settings.options.inputs != "oracle" and eye_in_hand and settings.planning.scan.views:
-        scan = _plan_scan(robot, capture_configuration(robot, sim), settings)
-        write_json(folder / "scan.json", scan.to_dict(), indent=2, end="\n")
-    views = [(v.name, v.q) for v in scan.views]
-    capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, views=views)
     scene_dir = folder / "scene"
-    write_scene(capture, sim, scene_dir)
+    scan = settings.options.inputs != "oracle"
+    simulate_station(seed, robot, settings.sim, settings.planning, scene_dir, scan=scan)
     progress("simulation", 1, 1)
-    return scene_dir, scan
-
-
-def _plan_scan(robot: Robot, q_capture: np.ndarray, settings: DemoSettings) -> ScanPlan:
-    """The scan views of `planning.scan`, checked against the row's trellis and the ground."""
-    planning = settings.planning
-    T_base_row = settings.sim.scene.T_base_row.matrix()
-    row = sim_row_description(settings.sim.vine.trellis)
-    obstacles = trellis_obstacles(row, T_base_row).obstacles.merged(
-        VineObstacles((floor_piece(float(T_base_row[2, 3])),))
-    )
-    c, timing = planning.collision, planning.timing
-    checker = CollisionChecker(
-        robot,
-        obstacles,
-        margin=c.margin_m,
-        jaw_geometries=c.jaw_geometries,
-        self_collision=c.self_collision,
-        convex_hulls=c.convex_hulls,
-    )
-    limits = Limits.of(
-        robot.limits,
-        velocity=timing.velocity_scale,
-        acceleration=timing.acceleration_scale,
-        jerk=timing.jerk_scale,
-    )
-    return plan_scan(
-        robot,
-        q_capture,
-        checker,
-        planning.scan,
-        limits=limits,
-        dt=1.0 / timing.rate_for(robot.name),
-        check_step_rad=math.radians(planning.transit.check_step_deg),
-    )
+    return scene_dir
 
 
 def _segment(scene_dir: Path, weights: Path | None, out: Path) -> Path:
@@ -753,31 +702,6 @@ def _plan(
         row=sim_row_description(settings.sim.vine.trellis),
     )
     return run_plan(request, plan_dir, exclude=exclude, progress=progress)
-
-
-def sim_row_description(trellis: TrellisSettings) -> RowDescription:
-    """The row description of the simulated trellis, as a grower measures the block once.
-
-    The wires and posts `build_trellis` makes of `trellis` (a preset's stake, a row without
-    wires), in the row frame; the planner places them by each station's `T_base_row`.
-    """
-    built = build_trellis(trellis)
-    wires = tuple(
-        WireLine(name=w.name, height_m=w.z_m, lateral_m=w.x_m, diameter_m=w.diameter_m)
-        for w in built.wires
-    )
-    posts = None
-    if built.posts:
-        first = built.posts[0]
-        posts = PostRow(
-            spacing_m=trellis.post_spacing_m,
-            first_m=first.y_m,
-            width_m=first.width_m,
-            height_m=first.height_m,
-            lateral_m=first.x_m,
-        )
-    half = trellis.row_length_m / 2.0
-    return RowDescription(row=RowExtent(start_m=-half, end_m=half), wires=wires, posts=posts)
 
 
 def _station_planning(settings: DemoSettings) -> PlanningSettings:
@@ -843,11 +767,11 @@ def _validate(
 
 
 def _validate_scan(folder: Path, scene_dir: Path, settings: DemoSettings) -> list[str]:
-    """Replay the station's scan (folder/scan.json, if any) against the scene; its contacts.
+    """Replay the station's scan (scene/scan.json, if any) against the scene; its contacts.
 
     Writes folder/validation/scan_report.json.
     """
-    scan_file = folder / "scan.json"
+    scan_file = scene_dir / SCAN_FILE
     if not scan_file.is_file():
         return []
     # PyBullet: imported where a scan is validated.

@@ -148,3 +148,33 @@ def test_view_without_a_display(
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert run(["sim", "view", "--seed", "1", "--robot", "panda"]) == 2
     assert "display" in capsys.readouterr().err
+
+
+def test_generate_with_the_scan_views_then_plan_with_them(
+    tmp_path: Path, small_config: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "scene"
+    args = ["sim", "generate", "--seed", "4", "--out", str(out), "--config", str(small_config)]
+    assert run([*args, "--scan"]) == 0
+    printed = capsys.readouterr().out
+    scan = json.loads((out / "scan.json").read_text())
+    taken = [v["name"] for v in scan["views"]]
+    assert taken and f"{len(taken)} scan views" in " ".join(printed.split())
+    scene = json.loads((out / "scene.json").read_text())
+    assert [v["name"] for v in scene["views"]] == taken
+    for name in taken:
+        camera = CameraModel.load_yaml(out / "views" / name / "camera.yaml")
+        assert np.allclose(camera.T_base_camera, scan["views"][taken.index(name)]["T_base_camera"])
+    # The plan perceives every view; without --scan no views and no scan.json.
+    plan_dir = tmp_path / "plan"
+    argv = ["plan", "--scene", str(out), "--obstacles", "perceived", "--out", str(plan_dir)]
+    assert run(argv) == 0
+    notes = json.loads((plan_dir / "plan.json").read_text())["notes"]
+    assert any(f"obstacles from {len(taken)} scan view" in n for n in notes)
+    plain = tmp_path / "plain"
+    assert (
+        run(["sim", "generate", "--seed", "4", "--out", str(plain), "--config", str(small_config)])
+        == 0
+    )
+    assert not (plain / "scan.json").exists() and not (plain / "views").exists()
+    assert json.loads((plain / "scene.json").read_text())["views"] == []

@@ -92,7 +92,7 @@ def test_demo_runs_end_to_end(single_view: DemoRun) -> None:
 
 def test_the_demo_scans_each_station_and_plans_with_the_views(single_view: DemoRun) -> None:
     out = single_view.out
-    scan = json.loads((out / "scan.json").read_text())
+    scan = json.loads((out / "scene" / "scan.json").read_text())
     shipped = [v["name"] for v in load_settings(PlanningSettings).scan.model_dump()["views"]]
     taken = [v["name"] for v in scan["views"]]
     assert taken and set(taken) | set(scan["skipped"]) == set(shipped)
@@ -126,14 +126,14 @@ def test_one_station_reproduces_the_single_view(single_view: DemoRun, tmp_path: 
     assert options.stations_m == [0.0]
     settings = demo_settings(options)
     robot = Robot.load("ur5")
-    scene, _ = _simulate(SEED, robot, settings, tmp_path, no_progress)
+    scene = _simulate(SEED, robot, settings, tmp_path, no_progress)
     segmentation = _segment(scene, None, tmp_path)
     planned = _plan(scene, segmentation, robot, settings, tmp_path / "plan")
     report = _validate(tmp_path / "plan", scene, settings, tmp_path / "validation", no_progress)
     out = single_view.out
     for name in ("rgb.png", "depth.npy", "detections.json", "ground_truth.json", "scene.json"):
         assert (out / "scene" / name).read_bytes() == (scene / name).read_bytes(), name
-    assert (out / "scan.json").read_bytes() == (tmp_path / "scan.json").read_bytes()
+    assert (out / "scene" / "scan.json").read_bytes() == (scene / "scan.json").read_bytes()
     for view in (out / "scene" / "views").iterdir():
         for name in ("depth.npy", "detections.json", "camera.yaml"):
             assert (view / name).read_bytes() == (scene / "views" / view.name / name).read_bytes()

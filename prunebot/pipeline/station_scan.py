@@ -1,0 +1,122 @@
+"""A station's capture with its scan: plan the scan views, render them with the capture, write.
+
+`simulate_station` is what `prunebot demo` does at each station and `prunebot sim generate
+--scan` does once: it plans the scan views of `planning.scan` from the capture configuration
+(`plan_station_scan`: `prunebot.planning.scan_views.plan_scan` against what is known before the
+vine is seen, the simulated row's trellis as a grower measures it once, `sim_row_description`,
+and the ground), renders the capture and every view taken (`prunebot.sim.generate.simulate`),
+and writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the scan plan).
+A fixed camera cannot move: it takes no scan, and neither does a call with `scan` off or a
+`planning.scan` without views (then no scan.json is written).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from prunebot.formats.json_files import write_json
+from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, WireLine
+from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.scan_views import ScanPlan, plan_scan
+from prunebot.planning.timing import Limits
+from prunebot.planning.trellis_obstacles import trellis_obstacles
+from prunebot.planning.vine_obstacles import VineObstacles, floor_piece
+from prunebot.robot.model import Robot
+from prunebot.sim.growth import build_trellis
+from prunebot.sim.vine_settings import SimSettings, TrellisSettings
+
+if TYPE_CHECKING:
+    from prunebot.sim.generate import SimCapture
+
+SCAN_FILE = "scan.json"
+"""The scan plan's file in the scene folder (`ScanPlan.to_dict`)."""
+
+
+def simulate_station(
+    seed: int,
+    robot: Robot,
+    sim: SimSettings,
+    planning: PlanningSettings,
+    scene_dir: Path,
+    *,
+    scan: bool = True,
+) -> tuple[SimCapture, ScanPlan]:
+    """Plan the scan, render the capture and its views, write `scene_dir` (module docstring)."""
+    # PyBullet: imported where a vine is simulated.
+    from prunebot.sim.generate import capture_configuration, simulate, write_scene
+
+    plan = ScanPlan(())
+    scanning = scan and sim.camera.mount == "eye_in_hand" and bool(planning.scan.views)
+    if scanning:
+        plan = plan_station_scan(robot, capture_configuration(robot, sim), sim, planning)
+    views = [(v.name, v.q) for v in plan.views]
+    capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, views=views)
+    write_scene(capture, sim, scene_dir)
+    if scanning:
+        write_json(scene_dir / SCAN_FILE, plan.to_dict(), indent=2, end="\n")
+    return capture, plan
+
+
+def plan_station_scan(
+    robot: Robot, q_capture: np.ndarray, sim: SimSettings, planning: PlanningSettings
+) -> ScanPlan:
+    """The scan views of `planning.scan`, checked against the row's trellis and the ground."""
+    T_base_row = sim.scene.T_base_row.matrix()
+    row = sim_row_description(sim.vine.trellis)
+    obstacles = trellis_obstacles(row, T_base_row).obstacles.merged(
+        VineObstacles((floor_piece(float(T_base_row[2, 3])),))
+    )
+    c, timing = planning.collision, planning.timing
+    checker = CollisionChecker(
+        robot,
+        obstacles,
+        margin=c.margin_m,
+        jaw_geometries=c.jaw_geometries,
+        self_collision=c.self_collision,
+        convex_hulls=c.convex_hulls,
+    )
+    limits = Limits.of(
+        robot.limits,
+        velocity=timing.velocity_scale,
+        acceleration=timing.acceleration_scale,
+        jerk=timing.jerk_scale,
+    )
+    return plan_scan(
+        robot,
+        q_capture,
+        checker,
+        planning.scan,
+        limits=limits,
+        dt=1.0 / timing.rate_for(robot.name),
+        check_step_rad=math.radians(planning.transit.check_step_deg),
+    )
+
+
+def sim_row_description(trellis: TrellisSettings) -> RowDescription:
+    """The row description of the simulated trellis, as a grower measures the block once.
+
+    The wires and posts `build_trellis` makes of `trellis` (a preset's stake, a row without
+    wires), in the row frame; the planner places them by each station's `T_base_row`.
+    """
+    built = build_trellis(trellis)
+    wires = tuple(
+        WireLine(name=w.name, height_m=w.z_m, lateral_m=w.x_m, diameter_m=w.diameter_m)
+        for w in built.wires
+    )
+    posts = None
+    if built.posts:
+        first = built.posts[0]
+        posts = PostRow(
+            spacing_m=trellis.post_spacing_m,
+            first_m=first.y_m,
+            width_m=first.width_m,
+            height_m=first.height_m,
+            lateral_m=first.x_m,
+        )
+    half = trellis.row_length_m / 2.0
+    return RowDescription(row=RowExtent(start_m=-half, end_m=half), wires=wires, posts=posts)

@@ -36,6 +36,9 @@ demo:
   # true cuts have another true cut within 31 mm (canes of one spur).
   same_cut_distance_m: 0.03
   obstacles: perceived                  # the planner's collision scene: perceived | scene
+  # Each station also joins the capture and scan views of the stations before it to its perceived
+  # obstacles, their camera poses carried by the base's move along the row (odometry).
+  earlier_views: true
   # What the planner is fed: perceived (perception + localisation on each capture) or oracle
   # (the true cuts each station sees, with their true regions, against the true vine meshes:
   # the arm and the planner measured alone; `obstacles` is then not used).

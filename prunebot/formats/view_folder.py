@@ -1,8 +1,10 @@
 """A view folder: one further RGB-D view of the vine (a scan view), as the capture's files.
 
 Files: rgb.png, depth.npy [m] (or depth.png [mm]), camera.yaml (intrinsics and
-T_base_camera, `prunebot.camera`), and the view's segmentation: detections.json (a detector's
-COCO results) when present, else instances.json (a COCO dataset). A simulated scene folder
+T_base_camera, `prunebot.camera`), and the view's segmentation: segmentation.json (a network's
+COCO results, `prunebot segment`) when present, else detections.json (a detector's, or the
+simulator's degraded instances), else instances.json (a COCO dataset). A scene folder is also a
+view folder (its capture). A simulated scene folder
 keeps its scan views as views/<name>/ (listed in scene.json's `views`); `prunebot plan --view DIR`
 names further ones.
 """
@@ -44,9 +46,11 @@ class ViewFolder:
 
     @property
     def segmentation(self) -> Path:
-        """detections.json when present, else instances.json."""
-        detections = self.folder / "detections.json"
-        return detections if detections.is_file() else self.folder / "instances.json"
+        """segmentation.json, else detections.json, else instances.json (the first present)."""
+        for name in ("segmentation.json", "detections.json"):
+            if (self.folder / name).is_file():
+                return self.folder / name
+        return self.folder / "instances.json"
 
     def check(self) -> ViewFolder:
         """The folder itself when complete, else AssetNotFoundError naming a missing file."""
@@ -56,6 +60,7 @@ class ViewFolder:
             if not path.is_file():
                 raise AssetNotFoundError(
                     f"view folder {self.folder} has no {path.name} (expected rgb.png, depth.npy "
-                    "or depth.png, camera.yaml, and detections.json or instances.json)"
+                    "or depth.png, camera.yaml, and segmentation.json, detections.json or "
+                    "instances.json)"
                 )
         return self

@@ -49,6 +49,7 @@ from pydantic import Field, field_validator
 from prunebot.errors import InvalidInputError, PrunebotError
 from prunebot.formats.ground_truth import GroundTruthCut, load_ground_truth
 from prunebot.formats.json_files import read_json, write_json
+from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget, save_targets
 from prunebot.geometry import Pose
 from prunebot.perception.coco import segmentation_to_coco_results
@@ -63,7 +64,7 @@ from prunebot.pipeline.funnel import (
     station_funnel,
 )
 from prunebot.pipeline.oracle import oracle_inputs
-from prunebot.pipeline.plan import PlannedVine, PlanRequest, plan_inputs, run_plan
+from prunebot.pipeline.plan import MovedView, PlannedVine, PlanRequest, plan_inputs, run_plan
 from prunebot.pipeline.station_scan import SCAN_FILE, sim_row_description, simulate_station
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.progress import ProgressCallback, no_progress
@@ -117,6 +118,8 @@ class DemoOptions(Settings):
         inputs: what the planner is fed: `perceived` (perception and localisation on the
             capture) or `oracle` (the true cuts the station sees, with their true regions,
             against the true meshes: `prunebot.pipeline.oracle`).
+        earlier_views: each station also joins the capture and scan views of the stations
+            before it to its perceived obstacles (their poses carried by the base's move).
         dynamic: also execute under PyBullet position control.
         media: renders at each cut, joint plots, GIF.
 
@@ -131,6 +134,7 @@ class DemoOptions(Settings):
     same_cut_distance_m: float = Field(default=0.03, gt=0)
     obstacles: Literal["perceived", "scene"] = "perceived"
     inputs: DemoInputs = "perceived"
+    earlier_views: bool = True
     dynamic: bool = False
     media: bool = True
 
@@ -384,10 +388,28 @@ class _EarlierCut:
 
 
 @dataclass(frozen=True)
+class _StationViews:
+    """The views one station took (its capture first) and its row frame T_base_row (4, 4)."""
+
+    station: int
+    views: tuple[MovedView, ...]
+    T_base_row: np.ndarray
+
+    def moved_to(self, T_base_row: np.ndarray) -> list[MovedView]:
+        """These views as seen from a base whose row frame is `T_base_row` (the platform's move)."""
+        T_base_from = T_base_row @ np.linalg.inv(self.T_base_row)
+        return [
+            dataclasses.replace(v, name=f"station {self.station}/{v.name}", T_base_from=T_base_from)
+            for v in self.views
+        ]
+
+
+@dataclass(frozen=True)
 class _StationRun:
     summary: StationSummary
     planned: list[_EarlierCut]
     truth: tuple[GroundTruthCut, ...]
+    views: _StationViews
 
 
 def run_demo(
@@ -409,12 +431,17 @@ def run_demo(
     several = len(stations) > 1
     earlier: list[_EarlierCut] = []
     runs: list[_StationRun] = []
+    seen: list[_StationViews] = []
     for k, offset in enumerate(stations):
         if several:
             progress("stations", k, len(stations))
         folder = out / "stations" / str(k) if several else out
-        run = _run_station(k, offset, seed, robot, folder, settings, weights, progress, earlier)
+        looked = seen if settings.options.earlier_views else []
+        run = _run_station(
+            k, offset, seed, robot, folder, settings, weights, progress, earlier, looked
+        )
         earlier += run.planned
+        seen.append(run.views)
         runs.append(run)
     if several:
         progress("stations", len(stations), len(stations))
@@ -435,14 +462,26 @@ def _run_station(
     weights: Path | None,
     progress: ProgressCallback,
     earlier: list[_EarlierCut],
+    seen: list[_StationViews],
 ) -> _StationRun:
-    """One station: simulate, segment, plan (without the cuts planned before), validate."""
+    """One station: simulate, segment, plan (without the cuts planned before), validate.
+
+    `seen`: the views of the stations before, whose canes join this station's obstacles.
+    """
     started = time.perf_counter()
     settings = dataclasses.replace(settings, sim=station_sim_settings(settings.sim, offset))
     T_base_row = settings.sim.scene.T_base_row.matrix()
     exclude = _planned_earlier(earlier, T_base_row, settings.options.same_cut_distance_m)
+    moved = tuple(view for station in seen for view in station.moved_to(T_base_row))
     scene_dir, planned = plan_station(
-        seed, robot, settings, folder, weights=weights, exclude=exclude, progress=progress
+        seed,
+        robot,
+        settings,
+        folder,
+        weights=weights,
+        exclude=exclude,
+        progress=progress,
+        moved_views=moved,
     )
     report = _validate(folder / "plan", scene_dir, settings, folder / "validation", progress)
     scan_reasons = _validate_scan(folder, scene_dir, settings)
@@ -476,7 +515,10 @@ def _run_station(
         **_scan_figures(scene_dir / SCAN_FILE),
     )
     done = [_EarlierCut(k, c.cut_id, np.array(c.p_row)) for c in cuts]
-    return _StationRun(station, done, truth)
+    network = folder / "segmentation.json" if weights is not None else None
+    capture = MovedView("capture", scene_dir, T_base_row, segmentation=network)
+    scan = [MovedView(v.name, v.folder, T_base_row) for v in SimScene.load(scene_dir).views]
+    return _StationRun(station, done, truth, _StationViews(k, (capture, *scan), T_base_row))
 
 
 def _scan_figures(path: Path) -> dict[str, Any]:
@@ -496,13 +538,15 @@ def plan_station(
     weights: Path | None = None,
     exclude: Callable[[CutTarget], str | None] | None = None,
     progress: ProgressCallback = no_progress,
+    moved_views: tuple[MovedView, ...] = (),
 ) -> tuple[Path, PlannedVine]:
     """Simulate the vine as seen from one station, segment it and plan it, as the demo does.
 
     `settings.sim` places the base (`station_sim_settings`). Writes `folder/scene` (the
-    capture), `folder/segmentation.json` (only with network `weights`; else the scene's degraded
-    instances are perceived) and `folder/plan`; `exclude` leaves targets out of the plan. With
-    the oracle inputs (`settings.options.inputs`) nothing is segmented: the true cuts are
+    capture and its scan views), `folder/segmentation.json` (only with network `weights`; else
+    the scene's degraded instances are perceived) and `folder/plan`; `exclude` leaves targets
+    out of the plan; `moved_views` (views of earlier stations) join its perceived obstacles.
+    With the oracle inputs (`settings.options.inputs`) nothing is segmented: the true cuts are
     planned (`_plan_oracle`). Returns the scene folder and the plan.
     """
     folder.mkdir(parents=True, exist_ok=True)
@@ -519,6 +563,7 @@ def plan_station(
         folder / "plan",
         exclude=exclude,
         progress=progress,
+        moved_views=moved_views,
     )
     return scene_dir, planned
 
@@ -661,17 +706,24 @@ def _simulate(
 
 
 def _segment(scene_dir: Path, weights: Path | None, out: Path) -> Path:
-    """The segmentation to perceive: a network's on the image, else the degraded instances."""
+    """The segmentation to perceive: a network's on the image, else the degraded instances.
+
+    With `weights` the network also segments every scan view, into its folder's
+    segmentation.json (which the planner then reads, `prunebot.formats.view_folder`).
+    """
     if weights is None:
         detections = scene_dir / "detections.json"
         return detections if detections.is_file() else scene_dir / "instances.json"
     # torch: imported only when a network segments the image.
     from prunebot.segmenter.inference import MaskRCNNSegmenter
 
-    rgb = read_image(scene_dir / "rgb.png")[:, :, ::-1].copy()
-    segmentation = MaskRCNNSegmenter(weights).segment(rgb)
+    segmenter = MaskRCNNSegmenter(weights)
     path = out / "segmentation.json"
-    write_json(path, segmentation_to_coco_results(segmentation), indent=None)
+    images = [(scene_dir / "rgb.png", path)]
+    images += [(v.rgb, v.folder / "segmentation.json") for v in SimScene.load(scene_dir).views]
+    for image, written in images:
+        segmentation = segmenter.segment(read_image(image)[:, :, ::-1].copy())
+        write_json(written, segmentation_to_coco_results(segmentation), indent=None)
     return path
 
 
@@ -684,11 +736,13 @@ def _plan(
     *,
     exclude: Callable[[CutTarget], str | None] | None = None,
     progress: ProgressCallback = no_progress,
+    moved_views: tuple[MovedView, ...] = (),
 ) -> PlannedVine:
     """Plan for `robot` from the scene's capture (see `run_plan`); `exclude` leaves targets out.
 
     The plan ends where it starts, at the capture configuration (`return_home`), so the
-    platform moves on to the next station with the arm in its capture pose.
+    platform moves on to the next station with the arm in its capture pose. The scene's scan
+    views and `moved_views` join the perceived obstacles.
     """
     request = PlanRequest(
         None,
@@ -700,6 +754,7 @@ def _plan(
         perception=settings.perception,
         robot=robot,
         row=sim_row_description(settings.sim.vine.trellis),
+        moved_views=moved_views,
     )
     return run_plan(request, plan_dir, exclude=exclude, progress=progress)
 

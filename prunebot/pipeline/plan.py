@@ -31,6 +31,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from prunebot.camera import check_transform
 from prunebot.errors import InvalidInputError, NotFoundError
 from prunebot.formats.json_files import write_json
 from prunebot.formats.row_description import RowDescription, load_row_description
@@ -66,6 +67,26 @@ DEFAULT_ROBOT = "ur5"
 
 
 @dataclass(frozen=True)
+class MovedView:
+    """A view folder taken from another base pose (an earlier station of the platform).
+
+    Attributes:
+        name: what the plan's notes call it (e.g. `station 0/left`).
+        folder: the view folder (`prunebot.formats.view_folder`); its camera.yaml pose is in the
+            base frame the view was taken from.
+        T_base_from: that base frame in this plan's base frame, shape (4, 4) (odometry).
+        segmentation: the view's segmentation file, when not the folder's own (a network's
+            output kept beside it).
+
+    """
+
+    name: str
+    folder: Path
+    T_base_from: np.ndarray
+    segmentation: Path | None = None
+
+
+@dataclass(frozen=True)
 class PlanRequest:
     """What to plan from and how: the files of one input mode, the settings, the robot.
 
@@ -90,6 +111,7 @@ class PlanRequest:
         views: further view folders (`prunebot.formats.view_folder`) whose perceived canes join
             the `perceived` obstacles (`prunebot.localisation.view_fusion`); None: the scene
             folder's scan views (none in `images` mode).
+        moved_views: further views taken from other base poses, joined after `views`.
 
     """
 
@@ -109,6 +131,7 @@ class PlanRequest:
     row_pose: np.ndarray | None = None
     trellis: bool = True
     views: tuple[Path, ...] | None = None
+    moved_views: tuple[MovedView, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -209,23 +232,37 @@ def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
 
 
 def load_views(request: PlanRequest, scene: SimScene | None) -> tuple[tuple[str, Observation], ...]:
-    """The further views of a request, read and checked: its `views`, else the scene's."""
+    """The further views of a request, read and checked.
+
+    Its `views` (else the scene's), then its `moved_views` with their cameras carried into this
+    plan's base frame.
+    """
     if request.views is None:
         folders = list(scene.views) if scene is not None else []
     else:
         folders = [ViewFolder(Path(v)) for v in request.views]
-    loaded = []
-    for folder in folders:
-        folder.check()
-        view = Observation.load(
-            rgb=folder.rgb,
-            depth=folder.depth,
-            camera=folder.camera,
-            segmentation=folder.segmentation,
-            perception=request.perception,
+    loaded = [(folder.name, _load_view(folder, request)) for folder in folders]
+    for moved in request.moved_views:
+        view = _load_view(ViewFolder(moved.folder), request, moved.segmentation)
+        camera = dataclasses.replace(
+            view.camera,
+            T_base_camera=check_transform(moved.T_base_from) @ view.camera.T_base_camera,
         )
-        loaded.append((folder.name, view))
+        loaded.append((moved.name, dataclasses.replace(view, camera=camera)))
     return tuple(loaded)
+
+
+def _load_view(
+    folder: ViewFolder, request: PlanRequest, segmentation: Path | None = None
+) -> Observation:
+    folder.check()
+    return Observation.load(
+        rgb=folder.rgb,
+        depth=folder.depth,
+        camera=folder.camera,
+        segmentation=segmentation or folder.segmentation,
+        perception=request.perception,
+    )
 
 
 def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
@@ -234,7 +271,7 @@ def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
     parts = ", ".join(
         f"{_count(len(ids), 'cane piece')} from {view}" for view, ids in added.items()
     )
-    return [f"obstacles from {_count(len(added), 'scan view')}: {parts}"]
+    return [f"obstacles from {_count(len(added), 'further view')}: {parts}"]
 
 
 def with_unseen_space(

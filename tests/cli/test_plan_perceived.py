@@ -151,10 +151,10 @@ def test_further_views_join_the_perceived_obstacles(
     view = tmp_path / "again"
     shutil.copytree(sim_scene, view, ignore=shutil.ignore_patterns("meshes"))
     plan, printed = _perceived_plan(sim_scene, tmp_path / "out", capsys, "--view", str(view))
-    assert "obstacles from 1 scan view: 0 cane pieces from again" in plan["notes"]
+    assert "obstacles from 1 further view: 0 cane pieces from again" in plan["notes"]
     alone, printed_alone = _perceived_plan(sim_scene, tmp_path / "alone", capsys)
     assert _pieces(printed) == _pieces(printed_alone)
-    assert not any("scan view" in n for n in alone["notes"])
+    assert not any("further view" in n for n in alone["notes"])
 
     missing = ["plan", "--scene", str(sim_scene), "--obstacles", "perceived"]
     assert run([*missing, "--view", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2

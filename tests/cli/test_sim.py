@@ -170,7 +170,7 @@ def test_generate_with_the_scan_views_then_plan_with_them(
     argv = ["plan", "--scene", str(out), "--obstacles", "perceived", "--out", str(plan_dir)]
     assert run(argv) == 0
     notes = json.loads((plan_dir / "plan.json").read_text())["notes"]
-    assert any(f"obstacles from {len(taken)} scan view" in n for n in notes)
+    assert any(f"obstacles from {len(taken)} further view" in n for n in notes)
     plain = tmp_path / "plain"
     assert (
         run(["sim", "generate", "--seed", "4", "--out", str(plain), "--config", str(small_config)])

@@ -106,7 +106,7 @@ def test_the_demo_scans_each_station_and_plans_with_the_views(single_view: DemoR
     assert summary["scan_time_s"] == pytest.approx(scan["scan_time_s"])
     assert f"({len(taken)} views)" in single_view.printed
     plan = json.loads((out / "plan" / "plan.json").read_text())
-    assert any(f"from {len(taken)} scan view" in note for note in plan["notes"])
+    assert any(f"from {len(taken)} further view" in note for note in plan["notes"])
     # The scan's moves were replayed against the true scene; a contact would fail the station.
     checked = json.loads((out / "validation" / "scan_report.json").read_text())
     assert checked["moves"][: len(taken)] == taken

@@ -9,7 +9,7 @@ import pytest
 
 from prunebot.errors import AssetNotFoundError
 from prunebot.localisation.occupancy import OccupancySettings
-from prunebot.pipeline.plan import INPUT_MODES, PlanInputs, PlanRequest
+from prunebot.pipeline.plan import INPUT_MODES, MovedView, PlanInputs, PlanRequest
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.progress import no_progress
 from prunebot.robot.model import Robot
@@ -47,8 +47,8 @@ def test_the_scene_s_scan_views_add_the_wood_the_capture_did_not_see(
     inputs = _inputs(scene_with_views)
     added = _from_view(inputs, "left") + _from_view(inputs, "up")
     assert added, "the views see wood beyond the capture's image"
-    (note,) = [n for n in inputs.notes if "scan view" in n]
-    assert note.startswith("obstacles from 2 scan views:")
+    (note,) = [n for n in inputs.notes if "further view" in n]
+    assert note.startswith("obstacles from 2 further views:")
     ids = [c["id"] for c in inputs.obstacle_description["vine"]["canes"]]
     assert any(i.startswith(("left/", "up/")) for i in ids)
     # The capture's own canes keep their ids: the targets' canes are among them.
@@ -56,17 +56,36 @@ def test_the_scene_s_scan_views_add_the_wood_the_capture_did_not_see(
 
     alone = _inputs(scene_with_views, views=())
     assert not _from_view(alone, "left") and not _from_view(alone, "up")
-    assert not [n for n in alone.notes if "scan view" in n]
+    assert not [n for n in alone.notes if "further view" in n]
     assert len(alone.obstacles) < len(inputs.obstacles)
 
 
 def test_views_named_in_the_request_replace_the_scene_s(scene_with_views: Path) -> None:
     inputs = _inputs(scene_with_views, views=(scene_with_views / "views" / "up",))
     assert not _from_view(inputs, "left")
-    assert any("from 1 scan view" in n for n in inputs.notes)
+    assert any("from 1 further view" in n for n in inputs.notes)
     assert scene_with_views / "views" / "up" / "depth.npy" in inputs.files
     with pytest.raises(AssetNotFoundError, match="view folder"):
         _inputs(scene_with_views, views=(scene_with_views / "views" / "none",))
+
+
+def test_a_view_from_another_base_pose_is_carried_into_this_base_frame(
+    scene_with_views: Path,
+) -> None:
+    left = scene_with_views / "views" / "left"
+    same = _inputs(scene_with_views, views=(), moved_views=(MovedView("here", left, np.eye(4)),))
+    direct = _inputs(scene_with_views, views=(left,))
+    boxes = [p.aabb_min for p in direct.obstacles.pieces if p.name.startswith("vine/left/")]
+    moved_boxes = [p.aabb_min for p in same.obstacles.pieces if p.name.startswith("vine/here/")]
+    assert boxes and np.allclose(boxes, moved_boxes)
+    # Taken from a base 2 m along y: its canes lie 2 m off, clear of the capture's, so all of
+    # them are added, shifted by the base's move.
+    T = np.eye(4)
+    T[1, 3] = 2.0
+    far = _inputs(scene_with_views, views=(), moved_views=(MovedView("far", left, T),))
+    shifted = [p for p in far.obstacles.pieces if p.name.startswith("vine/far/")]
+    assert len(shifted) >= len(boxes)
+    assert min(p.aabb_min[1] for p in shifted) > 2.0 + min(b[1] for b in boxes) - 0.05
 
 
 def test_the_unseen_space_is_carved_by_every_view(scene_with_views: Path) -> None:

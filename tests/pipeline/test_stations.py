@@ -113,6 +113,24 @@ def test_two_stations_run_end_to_end(two_stations: DemoRun) -> None:
         np.testing.assert_allclose(rows[-1], q_capture, atol=1e-9)
 
 
+def test_the_second_station_also_perceives_the_first_station_s_views(
+    two_stations: DemoRun,
+) -> None:
+    def notes(k: int) -> str:
+        plan = json.loads(
+            (two_stations.out / "stations" / str(k) / "plan" / "plan.json").read_text()
+        )
+        (note,) = [n for n in plan["notes"] if "further view" in n]
+        return str(note)
+
+    views = [p.name for p in (two_stations.out / "stations" / "0" / "scene" / "views").iterdir()]
+    assert "station 0" not in notes(0)
+    # Station 1 joins its own scan views, then station 0's capture and scan views.
+    assert f"from {2 * len(views) + 1} further views" in notes(1)
+    assert "from station 0/capture" in notes(1)
+    assert all(f"from station 0/{name}" in notes(1) for name in views)
+
+
 def test_two_stations_never_plan_a_cut_twice(two_stations: DemoRun) -> None:
     summary = json.loads((two_stations.out / "demo.json").read_text())
     first, second = summary["stations"]

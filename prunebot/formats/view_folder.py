@@ -55,7 +55,7 @@ class ViewFolder:
     def check(self) -> ViewFolder:
         """The folder itself when complete, else AssetNotFoundError naming a missing file."""
         if not self.folder.is_dir():
-            raise AssetNotFoundError(f"view folder {self.folder} does not exist")
+            raise AssetNotFoundError(f"view folder {self.folder} does not exist or is not a folder")
         for path in (self.rgb, self.depth, self.camera, self.segmentation):
             if not path.is_file():
                 raise AssetNotFoundError(

@@ -1,11 +1,13 @@
 """A station's capture with its scan: plan the scan views, render them with the capture, write.
 
 `simulate_station` is what `prunebot demo` does at each station and `prunebot sim generate
---scan` does once: it plans the scan views of `planning.scan` from the capture configuration
-(`plan_station_scan`: `prunebot.planning.scan_views.plan_scan` against what is known before the
-vine is seen, the simulated row's trellis as a grower measures it once, `sim_row_description`,
-and the ground), renders the capture and every view taken (`prunebot.sim.generate.simulate`),
-and writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the scan plan).
+--scan` does once: it renders the capture (`prunebot.sim.generate.simulate`), plans the scan
+views of `planning.scan` from the capture configuration (`plan_station_scan`:
+`prunebot.planning.scan_views.plan_scan` against what is known then: the simulated row's
+trellis as a grower measures it once, `sim_row_description`, the ground, and the surface the
+capture's depth image saw, `depth_surface_obstacles`, 1 cm cells), renders every view taken
+(`with_views`), and writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the
+scan plan).
 A fixed camera cannot move: it takes no scan, and neither does a call with `scan` off or a
 `planning.scan` without views (then no scan.json is written).
 """
@@ -21,6 +23,7 @@ import numpy as np
 from prunebot.formats.json_files import write_json
 from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, WireLine
 from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.scan_views import ScanPlan, plan_scan
 from prunebot.planning.timing import Limits
@@ -48,14 +51,19 @@ def simulate_station(
 ) -> tuple[SimCapture, ScanPlan]:
     """Plan the scan, render the capture and its views, write `scene_dir` (module docstring)."""
     # PyBullet: imported where a vine is simulated.
-    from prunebot.sim.generate import capture_configuration, simulate, write_scene
+    from prunebot.sim.generate import simulate, with_views, write_scene
 
     plan = ScanPlan(())
     scanning = scan and sim.camera.mount == "eye_in_hand" and bool(planning.scan.views)
-    if scanning:
-        plan = plan_station_scan(robot, capture_configuration(robot, sim), sim, planning)
-    views = [(v.name, v.q) for v in plan.views]
-    capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, views=views)
+    capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, keep_world=True)
+    try:
+        if scanning:
+            seen = depth_surface_obstacles(capture.depth_m, capture.camera)
+            plan = plan_station_scan(robot, capture.q_capture, sim, planning, seen=seen)
+            capture = with_views(capture, sim, robot, [(v.name, v.q) for v in plan.views])
+    finally:
+        if capture.world is not None:
+            capture.world.close()
     write_scene(capture, sim, scene_dir)
     if scanning:
         write_json(scene_dir / SCAN_FILE, plan.to_dict(), indent=2, end="\n")
@@ -63,14 +71,25 @@ def simulate_station(
 
 
 def plan_station_scan(
-    robot: Robot, q_capture: np.ndarray, sim: SimSettings, planning: PlanningSettings
+    robot: Robot,
+    q_capture: np.ndarray,
+    sim: SimSettings,
+    planning: PlanningSettings,
+    *,
+    seen: VineObstacles | None = None,
 ) -> ScanPlan:
-    """The scan views of `planning.scan`, checked against the row's trellis and the ground."""
+    """The scan views of `planning.scan`, checked against what is known at the capture.
+
+    That is the row's trellis, the ground and `seen` (the capture's depth surface,
+    `depth_surface_obstacles`).
+    """
     T_base_row = sim.scene.T_base_row.matrix()
     row = sim_row_description(sim.vine.trellis)
     obstacles = trellis_obstacles(row, T_base_row).obstacles.merged(
         VineObstacles((floor_piece(float(T_base_row[2, 3])),))
     )
+    if seen is not None:
+        obstacles = obstacles.merged(seen)
     c, timing = planning.collision, planning.timing
     checker = CollisionChecker(
         robot,

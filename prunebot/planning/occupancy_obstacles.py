@@ -15,6 +15,9 @@ map's voxels):
   The whole piece is exempted, so a cut within the exception radius of another target's piece
   (a neighbour a few centimetres away) frees the jaws of that piece too.
 
+`depth_surface_obstacles` makes one such tree of the surface a single depth image saw (no map,
+no unknown space): what the scan's moves are checked against before the vine is perceived.
+
 One tree rather than one box per block of voxels: on a UR5 near the vine the checker is faster
 with the tree (coal culls its cells), and the candidate search sees a few pieces, not thousands.
 """
@@ -27,6 +30,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from prunebot.camera import CameraModel
 from prunebot.formats.targets import CutTarget
 from prunebot.localisation.occupancy import OccupancyMap, refined_blocked, voxels_near
 from prunebot.planning.vine_obstacles import ObstaclePiece, VineObstacles
@@ -97,3 +101,38 @@ def cut_region_points(targets: Sequence[CutTarget], *, spacing_m: float) -> np.n
         along = [region.point_at(float(s)) for s in np.linspace(lo, hi, count + 1)]
         points.append(np.vstack([target.p_base_cut, *along]))
     return np.vstack(points)
+
+
+def depth_surface_obstacles(
+    depth_m: np.ndarray,
+    camera: CameraModel,
+    *,
+    stride_px: int = 4,
+    resolution_m: float = 0.01,
+    max_range_m: float = 1.5,
+    name: str = "seen surface",
+) -> VineObstacles:
+    """The surface one depth image saw, as one OcTree piece in the base frame (never exempt).
+
+    Every `stride_px`-th pixel on both axes with a depth up to `max_range_m` [m] is
+    back-projected; the cells of side `resolution_m` [m] holding those points are occupied.
+    Holes (NaN or 0) add nothing. What a move is checked against before the vine is perceived:
+    anything the camera saw, vine or not.
+    """
+    sampled = np.asarray(depth_m, dtype=float)[::stride_px, ::stride_px]
+    with np.errstate(invalid="ignore"):
+        rows, cols = np.nonzero((sampled > 0.0) & (sampled <= max_range_m))
+    if len(rows) == 0:
+        return VineObstacles()
+    xy = np.column_stack((cols * stride_px, rows * stride_px)).astype(float)
+    points = camera.back_project(xy, sampled[rows, cols])
+    tree = coal.makeOctree(np.ascontiguousarray(points, dtype=float), resolution_m)
+    piece = ObstaclePiece(
+        name=name,
+        geometry=tree,
+        T_base_piece=pin.SE3.Identity(),
+        aabb_min=points.min(axis=0) - resolution_m,
+        aabb_max=points.max(axis=0) + resolution_m,
+        exemptible=False,
+    )
+    return VineObstacles((piece,))

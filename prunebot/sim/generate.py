@@ -15,6 +15,7 @@ them under `views` (name, q, folder). The ground truth stays the capture's.
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ import cv2
 import numpy as np
 
 from prunebot.camera import CameraModel, look_at
-from prunebot.errors import ConfigError, OutputPathError
+from prunebot.errors import ConfigError, InvalidInputError, OutputPathError
 from prunebot.formats.json_files import write_json
 from prunebot.formats.output_paths import refuse_input_folder
 from prunebot.formats.scene_folder import SCENE_SCHEMA
@@ -199,12 +200,7 @@ def simulate(
         if world.bodies.robot is not None and not settings.render.show_robot:
             world.hide_robot()
         rendered = render(world, camera)
-        scan = tuple(
-            _render_view(
-                world, vine, robot, settings, name, q_view, seed + VIEW_SEED_STRIDE * (k + 1)
-            )
-            for k, (name, q_view) in enumerate(views)
-        )
+        scan = _render_views(world, vine, robot, settings, views, seed)
     except BaseException:
         world.close()
         raise
@@ -233,6 +229,43 @@ def simulate(
         truth=truth,
         world=world if keep_world else None,
         views=scan,
+    )
+
+
+def with_views(
+    capture: SimCapture,
+    settings: SimSettings,
+    robot: Robot,
+    views: Sequence[tuple[str, FloatArray]],
+) -> SimCapture:
+    """`capture` with further scan views rendered from its world (kept open: `keep_world`).
+
+    The views follow those it has, seeded by their place in the whole list; the robot is hidden.
+    """
+    if capture.world is None:
+        raise InvalidInputError("scan views are rendered from the capture's world: keep_world")
+    if views and settings.camera.mount != "eye_in_hand":
+        raise ConfigError("scan views need the eye-in-hand camera (camera.mount: eye_in_hand)")
+    first = len(capture.views)
+    added = _render_views(
+        capture.world, capture.vine, robot, settings, views, capture.seed, first=first
+    )
+    return dataclasses.replace(capture, views=capture.views + added)
+
+
+def _render_views(
+    world: VineWorld,
+    vine: VineModel,
+    robot: Robot,
+    settings: SimSettings,
+    views: Sequence[tuple[str, FloatArray]],
+    seed: int,
+    *,
+    first: int = 0,
+) -> tuple[SimView, ...]:
+    return tuple(
+        _render_view(world, vine, robot, settings, name, q, seed + VIEW_SEED_STRIDE * (k + 1))
+        for k, (name, q) in enumerate(views, start=first)
     )
 
 

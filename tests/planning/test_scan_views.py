@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from prunebot.camera import CameraModel
 from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.scan_views import (
     ScanPlan,
     ScanSettings,
@@ -98,3 +100,25 @@ def test_no_views_no_scan(ur5: Robot, q_capture: np.ndarray) -> None:
 def test_view_names_must_be_folder_names() -> None:
     with pytest.raises(ValueError, match="name"):
         ScanView(name="../up")
+
+
+def test_what_the_capture_saw_blocks_the_scan_moves(ur5: Robot, q_capture: np.ndarray) -> None:
+    camera = CameraModel.from_fov(
+        width=64,
+        height=36,
+        hfov_deg=69.0,
+        vfov_deg=42.0,
+        T_base_camera=np.asarray(ur5.camera_pose(q_capture).homogeneous),
+    )
+    views = [ScanView(name="left", right_m=-0.15), ScanView(name="up", up_m=0.15)]
+    # A wall 12 cm in front of the camera, across the whole image: the shear reaches into it.
+    wall = depth_surface_obstacles(np.full((36, 64), 0.12), camera, stride_px=1)
+    (piece,) = wall.pieces
+    assert piece.name == "seen surface" and not piece.exemptible
+    scan = _scan(ur5, q_capture, ScanSettings(views=views), wall)
+    assert scan.views == () and set(scan.skipped) == {"left", "up"}
+    assert all("seen surface" in reason for reason in scan.skipped.values())
+    # Holes and what lies beyond the range add nothing.
+    far = np.full((36, 64), 2.0)
+    far[:, :10] = np.nan
+    assert len(depth_surface_obstacles(far, camera)) == 0

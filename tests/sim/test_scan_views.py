@@ -9,12 +9,18 @@ import numpy as np
 import pytest
 
 from prunebot.camera import CameraModel
-from prunebot.errors import ConfigError, SceneFolderError
+from prunebot.errors import ConfigError, InvalidInputError, SceneFolderError
 from prunebot.formats.scene_folder import SimScene
 from prunebot.localisation.depth_image import load_depth
 from prunebot.perception.coco import load_coco
 from prunebot.robot.model import Robot
-from prunebot.sim.generate import capture_configuration, simulate, write_scene
+from prunebot.sim.generate import (
+    SimView,
+    capture_configuration,
+    simulate,
+    with_views,
+    write_scene,
+)
 from tests.sim.conftest import small_settings
 
 
@@ -73,3 +79,26 @@ def test_views_need_the_eye_in_hand_camera(ur5: Robot) -> None:
         simulate(
             settings, seed=3, robot=ur5, views=[("left", capture_configuration(ur5, settings))]
         )
+
+
+def test_views_added_to_a_capture_match_views_rendered_with_it(
+    scene_with_views, ur5: Robot
+) -> None:
+    _, made = scene_with_views
+    settings = small_settings(degrade={"false_positives_per_image": 1.0})
+    kept = simulate(settings, seed=3, robot=ur5, keep_world=True)
+    try:
+        later = with_views(kept, settings, ur5, [("left", made["q_left"])])
+    finally:
+        assert kept.world is not None
+        kept.world.close()
+    (view,) = later.views
+    (together,) = made["capture"].views
+    assert np.array_equal(view.depth_m, together.depth_m)
+
+    def summary(view: SimView) -> list[tuple[int, tuple[float, ...], float]]:
+        return [(i.id, i.bbox_xywh, i.score) for i in view.detections.instances]
+
+    assert summary(view) == summary(together)
+    with pytest.raises(InvalidInputError, match="keep_world"):
+        with_views(made["capture"], settings, ur5, [("left", made["q_left"])])

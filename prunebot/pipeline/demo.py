@@ -18,11 +18,11 @@ frame's y, `DemoOptions.stations_m`). Every station sees the same vine (the same
 localised cuts that lie within `same_cut_distance_m` of a cut planned at an earlier station
 (compared in the row frame). Each station's plan starts and ends at its capture configuration.
 
-Before its capture each station plans its scan (`planning.scan`: further eye-in-hand views,
-`prunebot.planning.scan_views`, checked against the row's trellis and the ground); the
-simulator renders the capture and the views, the planner fuses the views' canes into the
-perceived obstacles, and the scan's moves are replayed against the true scene like the plan
-(`prunebot.validation.scan_check`): a contact there fails the station.
+After its capture each station plans its scan (`planning.scan`: further eye-in-hand views,
+`prunebot.planning.scan_views`, checked against the row's trellis, the ground and what the capture's
+depth saw, `prunebot.pipeline.station_scan`); the simulator renders the views, the planner fuses the
+views' canes into the perceived obstacles, and the scan's moves are replayed against the true scene
+like the plan (`prunebot.validation.scan_check`): a contact there fails the station.
 
 Output folder layout, one station: scene/ (as `prunebot sim generate --scan`: with views/<name>/
 and scan.json, the scan plan), segmentation.json (with weights), plan/ (as `prunebot plan`),

@@ -13,10 +13,11 @@ and turns to look at the capture's aim point, `aim_distance_m` along the capture
 `plan_scan` finds each view's configuration by inverse kinematics of the camera's parent frame
 (`QPInverseKinematics`, seeded at the capture configuration, closed-form first on UR arms), and
 checks it and the straight joint move from the configuration before it (else back through the
-capture configuration, the way that move came, and out again) against the scene known before
-the vine is seen (the row description's trellis and the floor), densely, at the transits' check
-step. A view that cannot be reached, or whose configuration or move collides, is left out
-with its reason and the scan goes on from the last view taken. The scan starts and ends at the
+capture configuration, the way that move came, and out again) against the checker's scene, what is
+known at the capture (`prunebot.pipeline.station_scan`: the row's trellis, the ground and the
+surface the capture's depth image saw), densely, at the given check step. A view that cannot be
+reached, or whose configuration or move collides, is left out with its reason and the scan goes on
+from the last view taken. The scan starts and ends at the
 capture configuration (straight from the last view when that move is free, else back the way the
 scan came); each move is a jerk-limited rest-to-rest motion (ruckig) within the robot's limits
 (`planning.timing` scales), and the scan time is the sum of their durations. scan.json

@@ -1,12 +1,13 @@
 """The scan's moves replayed in PyBullet against the scene, where no contact is allowed.
 
 A station's scan (scan.json, `prunebot.planning.scan_views.ScanPlan.to_dict`) moves the camera
-through its views and back, along the routes the planner checked against what it knew (the
-trellis and the ground). Here each route is replayed against the scene's true vine and trellis
-meshes, like a plan (`ClearanceMonitor`, the validation's clearance settings), its joint
-polyline sampled every `SAMPLE_STEP_RAD` of the largest joint motion. No contact is allowed
-during a scan: nothing is being cut. A contact's `t_start`/`t_end` are fractions of its move
-(0 at its start, 1 at the view), and its `cut_id` names the move (`scan:<view>`, `scan:back`).
+through its views and back, along the routes the planner checked against what it knew at the capture
+(the trellis, the ground, the capture's depth surface). Here each route is replayed against the
+scene's true vine and trellis meshes, like a plan (`ClearanceMonitor`, the validation's clearance
+settings), its joint polyline sampled every `SAMPLE_STEP_RAD` of the largest joint motion. No
+contact is allowed during a scan: nothing is being cut. A contact's `t_start`/`t_end` are fractions
+of its move (0 at its start, 1 at the view), and its `cut_id` names the move (`scan:<view>`,
+`scan:back`).
 """
 
 from __future__ import annotations

@@ -17,11 +17,11 @@ capture configuration, the way that move came, and out again) against the checke
 known at the capture (`prunebot.pipeline.station_scan`: the row's trellis, the ground and the
 surface the capture's depth image saw), densely, at the given check step. A view that cannot be
 reached, or whose configuration or move collides, is left out with its reason and the scan goes on
-from the last view taken. The scan starts and ends at the
-capture configuration (straight from the last view when that move is free, else back the way the
-scan came); each move is a jerk-limited rest-to-rest motion (ruckig) within the robot's limits
-(`planning.timing` scales), and the scan time is the sum of their durations. scan.json
-(`ScanPlan.to_dict`) keeps every view's route, so the moves can be replayed and validated.
+from the last view taken. The scan starts and ends at the capture configuration (straight from the
+last view when that move is free, else back the way the scan came); each move is a jerk-limited
+rest-to-rest motion (ruckig) within the robot's limits (`planning.timing` scales), and the scan time
+is the sum of their durations. scan.json (`ScanPlan.to_dict`) keeps every view's route, so the moves
+can be replayed and validated.
 """
 
 from __future__ import annotations

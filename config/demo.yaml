@@ -37,8 +37,10 @@ demo:
   same_cut_distance_m: 0.03
   obstacles: perceived                  # the planner's collision scene: perceived | scene
   # Each station also joins the capture and scan views of the stations before it to its perceived
-  # obstacles, their camera poses carried by the base's move along the row (odometry).
-  earlier_views: true
+  # obstacles, their camera poses carried by the base's move along the row (odometry). Off: on
+  # seeds 0-19 (both input rows) it cost 8 done cuts per row and removed no plan contact (likely:
+  # other stations' lines of a target cane, more than 15 mm off, are obstacles at its cut).
+  earlier_views: false
   # What the planner is fed: perceived (perception + localisation on each capture) or oracle
   # (the true cuts each station sees, with their true regions, against the true vine meshes:
   # the arm and the planner measured alone; `obstacles` is then not used).

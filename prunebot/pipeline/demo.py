@@ -119,7 +119,9 @@ class DemoOptions(Settings):
             capture) or `oracle` (the true cuts the station sees, with their true regions,
             against the true meshes: `prunebot.pipeline.oracle`).
         earlier_views: each station also joins the capture and scan views of the stations
-            before it to its perceived obstacles (their poses carried by the base's move).
+            before it to its perceived obstacles (their poses carried by the base's move; off
+            by default: on seeds 0-19 it cost 8 of the done cuts in each input row and removed
+            no contact).
         dynamic: also execute under PyBullet position control.
         media: renders at each cut, joint plots, GIF.
 
@@ -134,7 +136,7 @@ class DemoOptions(Settings):
     same_cut_distance_m: float = Field(default=0.03, gt=0)
     obstacles: Literal["perceived", "scene"] = "perceived"
     inputs: DemoInputs = "perceived"
-    earlier_views: bool = True
+    earlier_views: bool = False
     dynamic: bool = False
     media: bool = True
 

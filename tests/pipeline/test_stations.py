@@ -17,10 +17,12 @@ from prunebot.pipeline.demo import (
     StationError,
     _EarlierCut,
     _planned_earlier,
+    _StationViews,
     parse_stations,
     station_sim_settings,
     with_stations,
 )
+from prunebot.pipeline.plan import MovedView
 from prunebot.settings import load_settings
 from prunebot.sim.vine_settings import SimSettings
 
@@ -113,22 +115,23 @@ def test_two_stations_run_end_to_end(two_stations: DemoRun) -> None:
         np.testing.assert_allclose(rows[-1], q_capture, atol=1e-9)
 
 
-def test_the_second_station_also_perceives_the_first_station_s_views(
+def test_each_station_perceives_its_own_views_unless_told_to_join_earlier_ones(
     two_stations: DemoRun,
 ) -> None:
-    def notes(k: int) -> str:
-        plan = json.loads(
-            (two_stations.out / "stations" / str(k) / "plan" / "plan.json").read_text()
-        )
-        (note,) = [n for n in plan["notes"] if "further view" in n]
-        return str(note)
-
-    views = [p.name for p in (two_stations.out / "stations" / "0" / "scene" / "views").iterdir()]
-    assert "station 0" not in notes(0)
-    # Station 1 joins its own scan views, then station 0's capture and scan views.
-    assert f"from {2 * len(views) + 1} further views" in notes(1)
-    assert "from station 0/capture" in notes(1)
-    assert all(f"from station 0/{name}" in notes(1) for name in views)
+    plan = json.loads((two_stations.out / "stations" / "1" / "plan" / "plan.json").read_text())
+    (note,) = [n for n in plan["notes"] if "further view" in n]
+    assert "station 0" not in note  # `earlier_views` is off by default
+    # With it on, station 1 gets station 0's views, carried by the base's move along the row.
+    views = _StationViews(
+        0,
+        (MovedView("capture", Path("s0/scene"), np.eye(4)),),
+        T_base_row=np.eye(4),
+    )
+    T1 = np.eye(4)
+    T1[1, 3] = -0.4  # the row frame seen from a base 0.4 m further along it
+    (moved,) = views.moved_to(T1)
+    assert moved.name == "station 0/capture" and moved.folder == Path("s0/scene")
+    np.testing.assert_allclose(moved.T_base_from, T1)
 
 
 def test_two_stations_never_plan_a_cut_twice(two_stations: DemoRun) -> None:

@@ -26,7 +26,7 @@ from prunebot.pipeline.plan import MovedView
 from prunebot.settings import load_settings
 from prunebot.sim.vine_settings import SimSettings
 
-from .conftest import SMALL_DEMO, DemoRun
+from .conftest import SMALL_DEMO, DemoRun, run_demo_cli
 
 
 def test_a_station_moves_the_base_along_the_row() -> None:
@@ -177,3 +177,20 @@ def test_two_station_counts_add_up(two_stations: DemoRun, single_view: DemoRun) 
     for name in ("scene/ground_truth.json", "scene/rgb.png", "plan/targets.json"):
         first = (two_stations.out / "stations" / "0" / name).read_bytes()
         assert first == (single_view.out / name).read_bytes(), name
+
+
+def test_with_earlier_views_the_second_station_joins_the_first_station_s_views(
+    tmp_path: Path, two_stations: DemoRun
+) -> None:
+    data = yaml.safe_load(two_stations.config.read_text())
+    data["demo"]["earlier_views"] = True
+    config = tmp_path / "demo.yaml"
+    config.write_text(yaml.safe_dump(data), encoding="utf-8")
+    run = run_demo_cli(tmp_path / "demo", config, "--stations", "0,0.4")
+    assert run.status == 0, run.printed
+    plan = json.loads((run.out / "stations" / "1" / "plan" / "plan.json").read_text())
+    (note,) = [n for n in plan["notes"] if "further view" in n]
+    views = sorted(p.name for p in (run.out / "stations" / "0" / "scene" / "views").iterdir())
+    assert f"from {2 * len(views) + 1} further views" in note
+    assert "from station 0/capture" in note
+    assert all(f"from station 0/{name}" in note for name in views)

@@ -13,7 +13,10 @@ and cordons reconstructed from the masks and depth; default of `images`), `none`
 file when one is given. The perceived and vine-file scenes also get the trellis of a row
 description (`PlanRequest.row`, by default config/row.yaml; `prunebot.planning.trellis_obstacles`)
 when the row frame is known: `PlanRequest.row_pose`, else the scene folder's `T_base_row`;
-without one (a capture with no row pose) the trellis is left out with a note in plan.json.
+without one (a capture with no row pose) the trellis is left out with a note in plan.json. The
+`perceived` scene also gets the canes of further views (`PlanRequest.views`, else the scene
+folder's scan views; `moved_views` from other base poses), where the capture did not see them
+(`prunebot.localisation.view_fusion`).
 
 `run_plan` plans the inputs, writes every export (and, for the perceiving modes, targets.json,
 localisation.json and obstacles.json) and returns a `PlannedVine`; it reports its stages through
@@ -460,6 +463,8 @@ def _perceived_inputs(
         )
         obstacles, description = built.obstacles, built.description
         view_notes = list(built.notes)
+        if request.views and source != "perceived":
+            view_notes.append("--view left unused: further views join perceived obstacles only")
         times = {**observed.stage_times, "obstacles": time.perf_counter() - started}
         observed = dataclasses.replace(observed, stage_times=times)
         progress("obstacles", 1, 1)

@@ -159,3 +159,15 @@ def test_further_views_join_the_perceived_obstacles(
     missing = ["plan", "--scene", str(sim_scene), "--obstacles", "perceived"]
     assert run([*missing, "--view", str(tmp_path / "none"), "--out", str(tmp_path / "x")]) == 2
     assert "view folder" in capsys.readouterr().err
+
+
+def test_further_views_are_only_for_perceived_obstacles(
+    sim_scene: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    view = tmp_path / "again"
+    shutil.copytree(sim_scene, view, ignore=shutil.ignore_patterns("meshes"))
+    out = tmp_path / "out"
+    argv = ["plan", "--scene", str(sim_scene), "--view", str(view), "--out", str(out)]
+    assert run(argv) == 0  # --obstacles scene, the scene mode's default
+    notes = json.loads((out / "plan.json").read_text())["notes"]
+    assert "--view left unused: further views join perceived obstacles only" in notes

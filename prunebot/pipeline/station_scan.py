@@ -14,6 +14,7 @@ A fixed camera cannot move: it takes no scan, and neither does a call with `scan
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -64,6 +65,7 @@ def simulate_station(
     finally:
         if capture.world is not None:
             capture.world.close()
+    capture = dataclasses.replace(capture, world=None)
     write_scene(capture, sim, scene_dir)
     if scanning:
         write_json(scene_dir / SCAN_FILE, plan.to_dict(), indent=2, end="\n")

@@ -115,6 +115,7 @@ def plan_station_scan(
         limits=limits,
         dt=1.0 / timing.rate_for(robot.name),
         check_step_rad=math.radians(planning.transit.check_step_deg),
+        ik_settings=planning.ik,
     )
 
 

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from prunebot.camera import look_at
 from prunebot.planning.cartesian_path import densify
@@ -60,6 +60,15 @@ class ScanSettings(Settings):
     position_tolerance_m: float = Field(
         0.002, gt=0.0, description="[m] a view's camera reached within this of its pose"
     )
+
+    @field_validator("views")
+    @classmethod
+    def _names_differ(cls, views: list[ScanView]) -> list[ScanView]:
+        names = [v.name for v in views]
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise ValueError(f"scan view names must differ (each is a folder): {repeated}")
+        return views
 
 
 @dataclass(frozen=True)
@@ -138,13 +147,19 @@ def plan_scan(
     limits: Limits,
     dt: float,
     check_step_rad: float,
+    ik_settings: IKSettings | None = None,
 ) -> ScanPlan:
-    """Reach, check and time the scan views of `settings` from `q_capture` (module docstring)."""
+    """Reach, check and time the scan views of `settings` from `q_capture` (module docstring).
+
+    `ik_settings`: the solver's settings (default: IKSettings()); the camera pose is asked for
+    exactly (no roll flip, no approach cone).
+    """
     q_capture = np.asarray(q_capture, dtype=float)
     T_capture = np.asarray(robot.camera_pose(q_capture).homogeneous, dtype=float)
-    ik = QPInverseKinematics(
-        robot, IKSettings(allow_roll_flip=False), frame=robot.spec.camera_mount.parent_frame
+    exact = (ik_settings or IKSettings()).model_copy(
+        update={"allow_roll_flip": False, "approach_cone_deg": 0.0}
     )
+    ik = QPInverseKinematics(robot, exact, frame=robot.spec.camera_mount.parent_frame)
     T_camera_parent = robot.T_parent_camera.inverse()
     taken: list[PlannedView] = []
     skipped: dict[str, str] = {}

@@ -97,9 +97,11 @@ def test_no_views_no_scan(ur5: Robot, q_capture: np.ndarray) -> None:
     assert scan.views == () and scan.skipped == {} and scan.scan_time_s == 0.0
 
 
-def test_view_names_must_be_folder_names() -> None:
+def test_view_names_must_be_folder_names_and_differ() -> None:
     with pytest.raises(ValueError, match="name"):
         ScanView(name="../up")
+    with pytest.raises(ValueError, match="must differ"):
+        ScanSettings(views=[ScanView(name="up"), ScanView(name="up", up_m=0.1)])
 
 
 def test_what_the_capture_saw_blocks_the_scan_moves(ur5: Robot, q_capture: np.ndarray) -> None:

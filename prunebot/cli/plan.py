@@ -91,6 +91,7 @@ def plan_command(
         list[Path] | None,
         typer.Option(
             "--view",
+            metavar="DIR",
             help="Further view folder (rgb.png, depth, camera.yaml, segmentation), repeatable: "
             "its canes join the perceived obstacles (default: the scene's scan views).",
         ),

@@ -48,6 +48,7 @@ from prunebot.localisation.perceived_vine import perceive_vine
 from prunebot.localisation.view_fusion import ViewCanes, fuse_descriptions
 from prunebot.perception.perceive import perceive
 from prunebot.perception.settings import PerceptionSettings
+from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import occupancy_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.trellis_obstacles import TRELLIS_CROP_RADIUS_M, trellis_obstacles
@@ -268,6 +269,57 @@ def _load_view(
     )
 
 
+def _release_view_pieces_at_start(
+    obstacles: VineObstacles,
+    description: dict[str, Any],
+    robot: Robot,
+    settings: PlanningSettings,
+    q_start: np.ndarray,
+) -> tuple[VineObstacles, list[str]]:
+    """`obstacles` without the further views' canes the start configuration already touches.
+
+    The arm stands there already (the capture configuration): it cannot keep out of them, and
+    the planner refuses a start in collision. Such a cane (`<view>/<id>.<k>`) is left out, and
+    the note names it; a touch of the capture's own canes is still refused by the planner.
+    """
+    added = {c["id"] for c in description["vine"]["canes"] if "/" in str(c["id"])}
+    c = settings.collision
+    released: list[str] = []
+    while True:
+        checker = CollisionChecker(
+            robot,
+            obstacles,
+            margin=c.margin_m,
+            jaw_geometries=c.jaw_geometries,
+            self_collision=c.self_collision,
+            convex_hulls=c.convex_hulls,
+        )
+        contact = checker.contact(q_start)
+        cane = _view_cane_of(contact.other, added) if contact is not None else None
+        if contact is None or cane is None:
+            break
+        released.append(cane)
+        prefix = f"vine/{cane}/"
+        obstacles = VineObstacles(
+            tuple(p for p in obstacles.pieces if not p.name.startswith(prefix))
+        )
+    if not released:
+        return obstacles, []
+    names = ", ".join(released)
+    return obstacles, [
+        f"the start configuration touches {names} (seen from a further view): left out of the "
+        "collision scene"
+    ]
+
+
+def _view_cane_of(piece_name: str, added: set[str]) -> str | None:
+    """The further view's cane a piece (`vine/<view>/<id>.<k>/...`) belongs to, or None."""
+    for cane in added:
+        if piece_name.startswith(f"vine/{cane}/"):
+            return cane
+    return None
+
+
 def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
     if not added:
         return []
@@ -470,6 +522,11 @@ def _perceived_inputs(
         progress("obstacles", 1, 1)
     obstacles, notes = with_trellis(obstacles, request, source, scene)
     obstacles = with_floor(obstacles, request.settings.collision.floor_z_m, scene)
+    if description is not None and q_start is not None:
+        obstacles, released = _release_view_pieces_at_start(
+            obstacles, description, robot, request.settings, q_start
+        )
+        view_notes += released
     notes = view_notes + notes
     return PlanInputs(
         targets=list(observed.localisation.targets),

@@ -99,3 +99,33 @@ def test_the_unseen_space_is_carved_by_every_view(scene_with_views: Path) -> Non
 
     # Space one view leaves unseen another sees free: fewer blocked cells.
     assert blocked(with_views) < blocked(alone)
+
+
+def test_a_view_s_cane_the_start_configuration_touches_is_left_out_with_a_note(ur5: Robot) -> None:
+    from prunebot.pipeline.plan import _release_view_pieces_at_start
+    from prunebot.planning.vine_obstacles import obstacles_from_description
+
+    q = ur5.q_home
+    tcp = np.asarray(ur5.tcp_pose(q).translation)
+    far = tcp + np.array([0.0, 0.0, 1.5])
+
+    def cane(cane_id: str, at: np.ndarray) -> dict[str, object]:
+        step = np.array([0.0, 0.1, 0.0])
+        points = [at - step, at + step]
+        return {"id": cane_id, "radius": 0.01, "points": [list(map(float, p)) for p in points]}
+
+    description = {"version": 1, "vine": {"canes": [cane("4", far), cane("up/9.0", tcp)]}}
+    obstacles = obstacles_from_description(description, folder=Path())
+    kept, notes = _release_view_pieces_at_start(obstacles, description, ur5, PlanningSettings(), q)
+    assert not any(p.name.startswith("vine/up/9.0/") for p in kept.pieces)
+    assert any(p.name.startswith("vine/4/") for p in kept.pieces)
+    assert notes == [
+        "the start configuration touches up/9.0 (seen from a further view): left out of the "
+        "collision scene"
+    ]
+    # The capture's own cane there is not released: the planner refuses that start.
+    own = {"version": 1, "vine": {"canes": [cane("9", tcp)]}}
+    same, none = _release_view_pieces_at_start(
+        obstacles_from_description(own, folder=Path()), own, ur5, PlanningSettings(), q
+    )
+    assert none == [] and len(same) > 0

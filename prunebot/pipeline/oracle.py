@@ -130,14 +130,7 @@ def _free_start(
     c = settings.collision
     released: list[str] = []
     while len(released) < len(obstacles.pieces) + 1:
-        checker = CollisionChecker(
-            robot,
-            obstacles,
-            margin=c.margin_m,
-            jaw_geometries=c.jaw_geometries,
-            self_collision=c.self_collision,
-            convex_hulls=c.convex_hulls,
-        )
+        checker = CollisionChecker.from_settings(robot, obstacles, c)
         contact = checker.contact(q_start)
         if contact is None or not any(p.name == contact.other for p in obstacles.pieces):
             break  # free, or a self-collision the planner will report

@@ -286,14 +286,7 @@ def _release_view_pieces_at_start(
     c = settings.collision
     released: list[str] = []
     while True:
-        checker = CollisionChecker(
-            robot,
-            obstacles,
-            margin=c.margin_m,
-            jaw_geometries=c.jaw_geometries,
-            self_collision=c.self_collision,
-            convex_hulls=c.convex_hulls,
-        )
+        checker = CollisionChecker.from_settings(robot, obstacles, c)
         contact = checker.contact(q_start)
         cane = _view_cane_of(contact.other, added) if contact is not None else None
         if contact is None or cane is None:

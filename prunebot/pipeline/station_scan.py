@@ -93,14 +93,7 @@ def plan_station_scan(
     if seen is not None:
         obstacles = obstacles.merged(seen)
     c, timing = planning.collision, planning.timing
-    checker = CollisionChecker(
-        robot,
-        obstacles,
-        margin=c.margin_m,
-        jaw_geometries=c.jaw_geometries,
-        self_collision=c.self_collision,
-        convex_hulls=c.convex_hulls,
-    )
+    checker = CollisionChecker.from_settings(robot, obstacles, c)
     limits = Limits.of(
         robot.limits,
         velocity=timing.velocity_scale,

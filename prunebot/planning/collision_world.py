@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import coal
 import numpy as np
@@ -36,6 +37,9 @@ from prunebot.planning.geometry_placements import GeometryPlacements
 from prunebot.planning.obstacle_set import ObstacleSet
 from prunebot.planning.vine_obstacles import ObstaclePiece, VineObstacles, mesh_piece
 from prunebot.robot.model import Robot
+
+if TYPE_CHECKING:
+    from prunebot.planning.planning_settings import CollisionSettings
 
 logger = logging.getLogger(__name__)
 
@@ -172,6 +176,20 @@ class CollisionChecker:
         self._exact = coal.CollisionRequest()  # no margin: the throat is the jaws' opening
 
     # -- queries --------------------------------------------------------------------------------
+
+    @classmethod
+    def from_settings(
+        cls, robot: Robot, obstacles: VineObstacles, settings: CollisionSettings
+    ) -> CollisionChecker:
+        """A checker with the margin, jaws, self-collision and hull choice of `settings`."""
+        return cls(
+            robot,
+            obstacles,
+            margin=settings.margin_m,
+            jaw_geometries=settings.jaw_geometries,
+            self_collision=settings.self_collision,
+            convex_hulls=settings.convex_hulls,
+        )
 
     def in_collision(self, q: np.ndarray, zone: ExceptionZone | None = None) -> bool:
         """Whether configuration `q` collides (with the scene or with itself)."""

@@ -2,11 +2,15 @@
 
 An `Observation` is what a capture holds (the colour image's path, the depth image [m], the
 camera and the instance segmentation); `observe_cuts` runs `perceive` and `localise` on it.
+Further views of the same vine (scan views) are perceived too, and the nodes they see that the
+capture missed join the capture's plant graph before the policy chooses the cuts
+(`prunebot.localisation.node_fusion`).
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,9 +20,16 @@ from prunebot.camera import CameraModel, check_image_file
 from prunebot.errors import AssetNotFoundError, InvalidInputError
 from prunebot.localisation.depth_image import DepthImage, check_depth_fits, load_depth
 from prunebot.localisation.localise import Localisation, LocalisationSettings, localise
+from prunebot.localisation.node_fusion import (
+    FusedNode,
+    NodeFusionSettings,
+    ViewGraph,
+    fuse_view_nodes,
+)
+from prunebot.localisation.perceived_vine import PerceivedVineSettings
 from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.coco import load_coco
-from prunebot.perception.perceive import PerceptionResult, perceive
+from prunebot.perception.perceive import PerceptionResult, perceive, reselect
 from prunebot.perception.segmentation import Segmentation
 from prunebot.perception.settings import PerceptionSettings
 from prunebot.progress import ProgressCallback, no_progress
@@ -79,11 +90,22 @@ class Observation:
 
 @dataclass(frozen=True)
 class ObservedCuts:
-    """Perception and localisation of one observation, with their times [s]."""
+    """Perception and localisation of one observation, with their times [s].
+
+    Attributes:
+        perception: the capture's perception (its graph with the nodes further views added).
+        localisation: the targets and the points that gave none.
+        stage_times: seconds per stage (perception, views, node fusion, localisation).
+        views: the further views, perceived (in the order given).
+        fused_nodes: the nodes the capture missed that further views saw.
+
+    """
 
     perception: PerceptionResult
     localisation: Localisation
     stage_times: dict[str, float]
+    views: tuple[ViewGraph, ...] = ()
+    fused_nodes: tuple[FusedNode, ...] = ()
 
 
 def observe_cuts(
@@ -92,11 +114,38 @@ def observe_cuts(
     perception: PerceptionSettings | None = None,
     localisation: LocalisationSettings | None = None,
     progress: ProgressCallback = no_progress,
+    views: Sequence[tuple[str, Observation]] = (),
+    node_fusion: NodeFusionSettings | None = None,
+    centre_lines: PerceivedVineSettings | None = None,
 ) -> ObservedCuts:
-    """Perceive the pruning points of `observation` and localise them in the base frame."""
+    """Perceive the pruning points of `observation` and localise them in the base frame.
+
+    Each of `views` (name, observation) is perceived as well; with `node_fusion` enabled (the
+    default) the nodes they see that the capture missed join the capture's graph first, its
+    canes traced with `centre_lines`.
+    """
     started = time.perf_counter()
     perceived = perceive(observation.segmentation, perception, depth_m=observation.depth_m)
     progress("perception", 1, 1)
+    times = {"perception": time.perf_counter() - started}
+    seen = perceive_views(views, perception)
+    if views:
+        times["views"] = time.perf_counter() - started - times["perception"]
+    fused: tuple[FusedNode, ...] = ()
+    if seen and (node_fusion or NodeFusionSettings()).enabled:
+        begun = time.perf_counter()
+        fusion = fuse_view_nodes(
+            perceived.graph,
+            observation.depth_m,
+            observation.camera,
+            seen,
+            node_fusion or NodeFusionSettings(),
+            centre_lines,
+        )
+        if fusion.added:
+            perceived = reselect(perceived, fusion.graph)
+        fused = fusion.added
+        times["node fusion"] = time.perf_counter() - begun
     middle = time.perf_counter()
     localised = localise(
         perceived.selection.points,
@@ -106,5 +155,20 @@ def observe_cuts(
         localisation,
     )
     progress("localisation", 1, 1)
-    times = {"perception": middle - started, "localisation": time.perf_counter() - middle}
-    return ObservedCuts(perceived, localised, times)
+    times["localisation"] = time.perf_counter() - middle
+    return ObservedCuts(perceived, localised, times, seen, fused)
+
+
+def perceive_views(
+    views: Sequence[tuple[str, Observation]], perception: PerceptionSettings | None = None
+) -> tuple[ViewGraph, ...]:
+    """Each further view's plant graph (perceived with its own depth), with its camera."""
+    return tuple(
+        ViewGraph(
+            name,
+            perceive(view.segmentation, perception, depth_m=view.depth_m).graph,
+            view.depth_m,
+            view.camera,
+        )
+        for name, view in views
+    )

@@ -34,16 +34,21 @@ import numpy as np
 from pydantic import Field
 
 from prunebot.geometry import distance_to_polyline
+from prunebot.localisation.node_fusion import NodeFusionSettings
 from prunebot.settings import Settings
 
 
 class ViewFusionSettings(Settings):
-    """How the scan views' canes join the capture's (`planning.view_fusion`)."""
+    """How the scan views' canes join the capture's (`planning.view_fusion`).
+
+    `nodes`: how their nodes join the capture's canes for the count (`node_fusion`).
+    """
 
     step_m: float = Field(0.005, gt=0.0, description="[m] centre-line resampling step")
     tolerance_m: float = Field(
         0.015, ge=0.0, description="[m] beyond the two radii: a sample this near is the same wood"
     )
+    nodes: NodeFusionSettings = NodeFusionSettings()
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ class IssueCode(StrEnum):
     NODE_UNCONNECTED = "node_unconnected"
     CANE_JOINED = "cane_joined"
     CANE_ATTACHED_BY_DEPTH = "cane_attached_by_depth"
+    NODE_FROM_VIEW = "node_from_view"
 
 
 @dataclass(frozen=True)

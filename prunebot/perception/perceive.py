@@ -118,6 +118,20 @@ def perceive(
     return PerceptionResult(segmentation, graph, selection, settings)
 
 
+def reselect(
+    result: PerceptionResult, graph: PlantGraph, *, implementation: str = "fast"
+) -> PerceptionResult:
+    """`result` with its pruning points found again and the policy run again on `graph`.
+
+    For a graph amended after perception (e.g. nodes other views saw joined to it).
+    """
+    if implementation not in IMPLEMENTATIONS:
+        raise NotFoundError("implementation", implementation, IMPLEMENTATIONS)
+    points = IMPLEMENTATIONS[implementation].find_points(graph)
+    selection = policy_from_settings(result.settings.pruning).select(graph, points)
+    return replace(result, graph=graph, selection=selection)
+
+
 def _with_split_canes_joined(
     segmentation: Segmentation,
     graph: PlantGraph,

@@ -46,7 +46,6 @@ from prunebot.localisation.observation import Observation, ObservedCuts, observe
 from prunebot.localisation.occupancy import build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
 from prunebot.localisation.view_fusion import ViewCanes, fuse_descriptions
-from prunebot.perception.perceive import perceive
 from prunebot.perception.settings import PerceptionSettings
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import occupancy_obstacles
@@ -175,7 +174,6 @@ class ObstacleRequest:
     scene: SimScene | None
     observation: Observation
     observed: ObservedCuts
-    views: tuple[tuple[str, Observation], ...] = ()
 
 
 def _vine_file(request: PlanRequest) -> VineObstacles:
@@ -226,13 +224,24 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
 
 def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
     """The canes each further view perceives (its plant graph, then `perceive_vine`)."""
+    settings = source.request.settings.perceived_vine
     found = []
-    for name, view in source.views:
-        graph = perceive(view.segmentation, source.request.perception, depth_m=view.depth_m).graph
-        settings = source.request.settings.perceived_vine
-        seen = perceive_vine(graph, view.depth_m, view.camera, settings)
-        found.append(ViewCanes(name, seen.description()["vine"]["canes"]))
+    for view in source.observed.views:
+        seen = perceive_vine(view.graph, view.depth_m, view.camera, settings)
+        found.append(ViewCanes(view.name, seen.description()["vine"]["canes"]))
     return found
+
+
+def _node_notes(observed: ObservedCuts) -> list[str]:
+    """plan.json's line on the nodes further views added to the count (none: no line)."""
+    if not observed.fused_nodes:
+        return []
+    parts = ", ".join(
+        f"cane {n.cane_id} at {n.arc_m * 1000:.0f} mm ({', '.join(n.views)})"
+        for n in observed.fused_nodes
+    )
+    count = _count(len(observed.fused_nodes), "node")
+    return [f"{count} the capture missed, seen from further views, counted: {parts}"]
 
 
 def load_views(request: PlanRequest, scene: SimScene | None) -> tuple[tuple[str, Observation], ...]:
@@ -349,7 +358,7 @@ def with_unseen_space(
     if envelope is None:
         return obstacles
     views = [(source.observation.depth_m, source.observation.camera)]
-    views += [(view.depth_m, view.camera) for _, view in source.views]
+    views += [(view.depth_m, view.camera) for view in source.observed.views]
     occupancy = build_occupancy(views, envelope, settings.occupancy)
     unseen = occupancy_obstacles(
         occupancy, targets, exception_radius_m=settings.collision.exception_radius_m
@@ -483,14 +492,22 @@ def _perceived_inputs(
     q_start: np.ndarray | None,
     default_obstacles: str,
 ) -> PlanInputs:
+    views = load_views(request, scene)
+    for v in request.views or ():
+        view = ViewFolder(Path(v))
+        files += [view.rgb, view.depth, view.camera, view.segmentation]
+    fusion = request.settings.view_fusion
     observed = observe_cuts(
         observation,
         perception=request.perception,
         localisation=request.settings.localisation,
         progress=progress,
+        views=views,
+        node_fusion=fusion.nodes,
+        centre_lines=request.settings.perceived_vine,
     )
     description = None
-    view_notes: list[str] = []
+    view_notes = _node_notes(observed)
     if request.vine is not None:
         files.append(request.vine)
         obstacles, source = _vine_file(request), "vine file"
@@ -499,20 +516,16 @@ def _perceived_inputs(
         if source not in OBSTACLE_SOURCES:
             raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
         started = time.perf_counter()
-        views = load_views(request, scene) if source == "perceived" else ()
-        for v in request.views or ():
-            view = ViewFolder(Path(v))
-            files += [view.rgb, view.depth, view.camera, view.segmentation]
-        built = OBSTACLE_SOURCES[source](
-            ObstacleRequest(request, scene, observation, observed, views)
-        )
+        built = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
         obstacles, description = built.obstacles, built.description
-        view_notes = list(built.notes)
-        if request.views and source != "perceived":
-            view_notes.append("--view left unused: further views join perceived obstacles only")
+        view_notes += built.notes
         times = {**observed.stage_times, "obstacles": time.perf_counter() - started}
         observed = dataclasses.replace(observed, stage_times=times)
         progress("obstacles", 1, 1)
+    if request.views and not fusion.nodes.enabled and source != "perceived":
+        view_notes.append(
+            "--view left unused: further views join the node count and perceived obstacles only"
+        )
     obstacles, notes = with_trellis(obstacles, request, source, scene)
     obstacles = with_floor(obstacles, request.settings.collision.floor_z_m, scene)
     if description is not None and q_start is not None:

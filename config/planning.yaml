@@ -131,6 +131,12 @@ planning:
   view_fusion:                   # scan views' canes join the perceived obstacles (prunebot/localisation/view_fusion.py)
     step_m: 0.005                # [m] their centre lines resampled this finely
     tolerance_m: 0.015           # [m] beyond the two radii: a sample this near a kept line is the same wood
+    nodes:                       # their nodes join the capture's count (prunebot/localisation/node_fusion.py)
+      enabled: true
+      tolerance_m: 0.012         # [m] beyond the cane's radius: a view's node this near its centre line is on it
+      ambiguity_m: 0.01          # [m] a second cane at most this farther: the node is on neither
+      same_node_m: 0.02          # [m] closer along the cane: the same node (internodes are 5-12 cm)
+      min_views: 2               # views that must see a node the capture missed
   scan:                          # further eye-in-hand views at each station (prunebot/planning/scan_views.py)
     views:                       # camera moves in the capture image's plane [m], in the order taken
       - {name: left, right_m: -0.15, up_m: 0.0}

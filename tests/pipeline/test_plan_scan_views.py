@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +11,10 @@ import pytest
 
 from prunebot.errors import AssetNotFoundError
 from prunebot.localisation.occupancy import OccupancySettings
+from prunebot.perception.coco import load_coco
+from prunebot.perception.perceive import perceive
+from prunebot.perception.plant_graph import PlantGraph
+from prunebot.perception.pruning_points import find_pruning_points
 from prunebot.pipeline.plan import INPUT_MODES, MovedView, PlanInputs, PlanRequest
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.progress import no_progress
@@ -47,7 +53,7 @@ def test_the_scene_s_scan_views_add_the_wood_the_capture_did_not_see(
     inputs = _inputs(scene_with_views)
     added = _from_view(inputs, "left") + _from_view(inputs, "up")
     assert added, "the views see wood beyond the capture's image"
-    (note,) = [n for n in inputs.notes if "further view" in n]
+    (note,) = [n for n in inputs.notes if n.startswith("obstacles from")]
     assert note.startswith("obstacles from 2 further views:")
     ids = [c["id"] for c in inputs.obstacle_description["vine"]["canes"]]
     assert any(i.startswith(("left/", "up/")) for i in ids)
@@ -129,3 +135,46 @@ def test_a_view_s_cane_the_start_configuration_touches_is_left_out_with_a_note(u
         obstacles_from_description(own, folder=Path()), own, ur5, PlanningSettings(), q
     )
     assert none == [] and len(same) > 0
+
+
+def test_a_node_the_capture_missed_is_counted_from_the_views(
+    scene_with_views: Path, tmp_path: Path
+) -> None:
+    """The capture's segmentation loses a kept node; two views that see it put the cut back."""
+    full = _inputs(scene_with_views, views=())
+    cut = full.targets[0]
+    instances = json.loads((scene_with_views / "instances.json").read_text())
+    graph = perceive(load_coco(scene_with_views / "instances.json")).graph
+    kept = _kept_node_of(graph, cut.pixel)
+    blind = tmp_path / "blind"
+    shutil.copytree(scene_with_views, blind)
+    instances["annotations"] = [a for a in instances["annotations"] if int(a["id"]) != kept]
+    (blind / "instances.json").write_text(json.dumps(instances))
+    views = []
+    for name in ("a", "b"):  # views that see what the capture saw before the node went missing
+        shutil.copytree(scene_with_views, tmp_path / name, ignore=shutil.ignore_patterns("views"))
+        views.append(tmp_path / name)
+
+    alone = _inputs(blind, views=())
+    assert not any(_near(t.pixel, cut.pixel) for t in alone.targets)  # one node short
+    fused = _inputs(blind, views=tuple(views))
+    (note,) = [n for n in fused.notes if "the capture missed" in n]
+    assert "the capture missed, seen from further views, counted: " in note
+    assert f"cane {cut.cane_id} at " in note and note.endswith("(a, b)")
+    assert any(_near(t.pixel, cut.pixel) for t in fused.targets)
+    assert not [n for n in alone.notes if "the capture missed" in n]
+
+
+def _near(a: tuple[float, float] | None, b: tuple[float, float] | None) -> bool:
+    assert a is not None and b is not None
+    return bool(np.hypot(a[0] - b[0], a[1] - b[1]) < 4.0)
+
+
+def _kept_node_of(graph: PlantGraph, pixel: tuple[float, float] | None) -> int:
+    """The node a selected cut at `pixel` keeps last (the lower end of its internode)."""
+    points = find_pruning_points(graph)
+    for point in points:
+        low = point.between[0]
+        if _near(point.xy, pixel) and low.kind.value == "node":
+            return low.item_id
+    raise AssertionError("the first target does not lie above a node")

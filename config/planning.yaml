@@ -97,6 +97,8 @@ planning:
       min_samples: 3             # centre-line points with depth needed, both ends included
       closing_px: 3              # [px] closing kernel joining mask pieces split by nodes
       min_piece_px: 6            # mask pieces smaller than this are ignored
+    without_region: uncertain    # a cut whose region cannot be built: uncertain | point (planned at its
+                                 #   point alone, a region of zero length)
   perceived_vine:                # obstacles from perception: 3-D cane/cordon centre lines
     depth:                       # robust mask depth per centre-line point (as above)
       window_px: 3
@@ -114,6 +116,8 @@ planning:
     min_radius_m: 0.002          # [m] perceived radii are clipped to this range
     max_radius_m: 0.06
     border_extension_m: 0.3      # [m] a cane leaving the image goes on this far beyond it, straight
+    base_gap_m: 0.1              # [m] a cane starting this near its parent's line gets a base piece from it
+    spur_radius_fraction: 0.5    # a base piece on a cordon is at least this share of its radius (a spur)
   occupancy:                     # unseen space as obstacles (prunebot/localisation/occupancy.py)
     enabled: false               # add the capture's occupied and unknown voxels to the perceived obstacles
     voxel_m: 0.02                # [m] voxel side

@@ -98,14 +98,26 @@ def wrap_angle(angle_rad: float, *, period_rad: float = 2.0 * math.pi) -> float:
 
 def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     """Distance [m] of each of `points` (N, 3) to the polyline `line` (M, 3; M = 1: a point)."""
+    return nearest_on_polyline(points, line)[1]
+
+
+def nearest_on_polyline(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The point of the polyline `line` (M, 3; M = 1: a point) nearest each of `points` (N, 3).
+
+    Returns those points (N, 3) and their distances (N,) [m].
+    """
     points = np.asarray(points, dtype=float).reshape(-1, 3)
     line = np.asarray(line, dtype=float).reshape(-1, 3)
     if len(line) == 1:
-        return np.asarray(np.linalg.norm(points - line[0], axis=1))
+        nearest_one = np.repeat(line, len(points), axis=0)
+        return nearest_one, np.asarray(np.linalg.norm(points - line[0], axis=1))
     a, b = line[:-1], line[1:]
     ab = b - a
     length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
     rel = points[:, None, :] - a[None, :, :]
     t = np.clip(np.einsum("nij,ij->ni", rel, ab) / length2, 0.0, 1.0)
     nearest = a[None, :, :] + t[..., None] * ab[None, :, :]
-    return np.asarray(np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1))
+    gaps = np.linalg.norm(points[:, None, :] - nearest, axis=2)
+    k = np.argmin(gaps, axis=1)
+    rows = np.arange(len(points))
+    return nearest[rows, k], np.asarray(gaps[rows, k])

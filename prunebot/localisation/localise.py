@@ -20,8 +20,11 @@ For each pruning point:
   at the depth of the cane's first cut) between the two, each sample lifted like the cut point,
   the cut point itself the nominal point. The next node is not seen when p2 is p1 (a cut placed
   beyond the last point of the cane's path): the line then runs towards the cane's visible end
-  (see `internode_region` for the interval). When no region can be built the target gets a
-  region of zero length at its pose and `region_notes` says why.
+  (see `internode_region` for the interval). When no region can be built the cut is reported
+  as "uncertain: no cut region: ..." (`without_region: uncertain`, the default: where the
+  internode lies is not known, so neither is where the cut may fall), or with
+  `without_region: point` the target gets a region of zero length at its pose and
+  `region_notes` says why.
 A point without usable depth (NaN, zero, out of range, off the image) is reported with its reason,
 and so is a cut whose counted nodes are spaced closer than nodes grow (`min_internode_m`, see
 `prunebot.localisation.node_spacing`): "uncertain: ...", no target rather than a guess.
@@ -100,6 +103,11 @@ class LocalisationSettings(Settings):
         "nodes merged (the cut moves up).",
     )
     region: CutRegionSettings = CutRegionSettings()
+    without_region: Literal["uncertain", "point"] = Field(
+        default="uncertain",
+        description="A cut whose region cannot be built is left out as uncertain, or planned "
+        "at its point alone (a region of zero length).",
+    )
 
 
 @dataclass(frozen=True)
@@ -293,6 +301,9 @@ class _Localiser:
         region = self.region(point, cane, p_base, depth, radius)
         note = region if isinstance(region, str) else None
         if isinstance(region, str):
+            if self.settings.without_region == "uncertain":
+                why = f"uncertain: no cut region: {region}"
+                return LocalisationFailure(point.id, point.cane_id, point.xy, why)
             region = CutRegion.at_point(p_base, radius_m=radius)
         target = CutTarget(
             id=f"pp{point.id}",

@@ -205,7 +205,7 @@ def _cane_lines(
     graph: PlantGraph, depth_m: DepthImage, camera: CameraModel, settings: PerceivedVineSettings
 ) -> list[_CaneLine]:
     """Every capture cane's centre line as far as the capture sees it."""
-    seen_only = settings.model_copy(update={"border_extension_m": 0.0})
+    seen_only = settings.model_copy(update={"border_extension_m": 0.0, "base_gap_m": 0.0})
     lines = []
     for line in perceive_vine(graph, depth_m, camera, seen_only).lines:
         if line.category is Category.CANE:

@@ -16,6 +16,17 @@ see it: the line is continued straight past that end for `border_extension_m` (0
 planner does not drive the arm through the unseen part (a cane leaving the image at its corner
 would otherwise be a stub of a few centimetres).
 
+A cane grows from its parent, but its first traced point often lies centimetres away from the
+parent's centre line: on a cordon the canes grow from spurs (stubs of last year's wood, 2-6 cm
+long, swollen into knobs), and the cane's own base hides behind the knob or the other canes of
+its spur, or has no depth. Neither is among the traced lines, so the shear's jaws could close on
+a spur's other cane at its base, or its body run into the knob. So each cane whose first point
+lies at most `base_gap_m` (10 cm) from its parent's centre line gets a base piece: a straight
+line from the nearest point of the parent's line to the cane's first point, with the cane's
+radius, or `spur_radius_fraction` (0.5) of the cordon's when the parent is a cordon (spurs are
+about half as thick as their cordon). It is an obstacle of its own, `<cane id>-base`
+(`PerceivedVine.bases`), so the cane's exception zone at a cut does not exempt it.
+
 The result is an obstacle description (`prunebot.formats.obstacles`: `version: 1`, `vine.canes`:
 id, radius, points), so real images get a collision scene; the trellis is not perceived.
 """
@@ -24,6 +35,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -35,6 +47,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from prunebot.camera import CameraModel
 from prunebot.formats.obstacles import OBSTACLES_VERSION
+from prunebot.geometry import nearest_on_polyline
 from prunebot.localisation.depth_image import DepthImage, check_depth_fits
 from prunebot.localisation.mask_depth import DepthSamplingSettings, mask_depth
 from prunebot.perception.categories import Category
@@ -68,6 +81,20 @@ class PerceivedVineSettings(Settings):
         description="A cane or cordon leaving the image is continued this far beyond it, "
         "straight (0: not continued) [m].",
     )
+    base_gap_m: float = Field(
+        default=0.1,
+        ge=0,
+        le=0.5,
+        description="A cane whose first point lies this near its parent's centre line gets a "
+        "base piece from there (0: none) [m].",
+    )
+    spur_radius_fraction: float = Field(
+        default=0.5,
+        ge=0,
+        le=1.0,
+        description="A base piece on a cordon is at least this share of the cordon's radius "
+        "thick (a spur).",
+    )
 
 
 @dataclass(frozen=True)
@@ -92,23 +119,38 @@ class CentreLine:
 
 
 @dataclass(frozen=True)
+class BasePiece:
+    """The stretch from a cane's parent's centre line to the cane's first traced point.
+
+    Attributes:
+        cane_id: the cane.
+        points_base: from the parent's centre line to the cane's first point [m], shape (n, 3).
+        radius_m: radius [m].
+
+    """
+
+    cane_id: int
+    points_base: np.ndarray
+    radius_m: float
+
+
+@dataclass(frozen=True)
 class PerceivedVine:
-    """The centre lines found, and the items that gave none (with the reason)."""
+    """The centre lines found, the canes' base pieces, and the items that gave no line (why)."""
 
     lines: tuple[CentreLine, ...]
     skipped: dict[int, str]
+    bases: tuple[BasePiece, ...] = ()
 
     def description(self) -> dict[str, Any]:
         """The obstacle description (`prunebot.formats.obstacles`, version 1)."""
-        canes = [
-            {
-                "id": str(line.item_id),
-                "radius": line.radius_m,
-                "points": [[float(v) for v in p] for p in line.points_base],
-            }
-            for line in self.lines
-        ]
+        canes = [_entry(str(line.item_id), line.radius_m, line.points_base) for line in self.lines]
+        canes += [_entry(f"{b.cane_id}-base", b.radius_m, b.points_base) for b in self.bases]
         return {"version": OBSTACLES_VERSION, "vine": {"canes": canes}}
+
+
+def _entry(name: str, radius_m: float, points: np.ndarray) -> dict[str, Any]:
+    return {"id": name, "radius": radius_m, "points": [[float(v) for v in p] for p in points]}
 
 
 def perceive_vine(
@@ -130,7 +172,30 @@ def perceive_vine(
             logger.debug("no centre line for %s %d: %s", item.category.value, item.id, line)
         else:
             lines.append(line)
-    return PerceivedVine(tuple(lines), skipped)
+    bases = _base_pieces(lines, graph, settings) if settings.base_gap_m > 0.0 else ()
+    return PerceivedVine(tuple(lines), skipped, bases)
+
+
+def _base_pieces(
+    lines: Sequence[CentreLine], graph: PlantGraph, settings: PerceivedVineSettings
+) -> tuple[BasePiece, ...]:
+    """Each cane's piece from its parent's centre line to its first point (module docstring)."""
+    by_id = {line.item_id: line for line in lines}
+    pieces = []
+    for line in lines:
+        parent_id = graph.item(line.item_id).parent_id
+        parent = by_id.get(parent_id) if parent_id is not None else None
+        if line.category is not Category.CANE or parent is None:
+            continue
+        start = line.points_base[0]
+        foot, gap = nearest_on_polyline(start[None], parent.points_base)
+        if not 1e-6 < float(gap[0]) <= settings.base_gap_m:
+            continue
+        radius = line.radius_m
+        if parent.category is Category.CORDON:
+            radius = max(radius, settings.spur_radius_fraction * parent.radius_m)
+        pieces.append(BasePiece(line.item_id, np.vstack((foot[0], start)), radius))
+    return tuple(pieces)
 
 
 def _centre_line(

@@ -140,12 +140,27 @@ def test_without_the_next_node_the_region_ends_a_nominal_internode_above_the_kep
         assert below + 0.04 < s_hi < above
 
 
-def test_clearances_longer_than_the_internode_leave_the_cut_at_its_pose_with_a_note(
+def test_clearances_longer_than_the_internode_leave_the_cut_uncertain(
     perceived: tuple[PerceptionResult, CameraModel, np.ndarray],
 ) -> None:
     result, camera, depth = perceived
     region = CutRegionSettings(bud_clearance_m=0.1, upper_clearance_m=0.1)
-    settings = LocalisationSettings(region=region)
+    localised = localise(
+        result.selection.points, result.graph, depth, camera, LocalisationSettings(region=region)
+    )
+    assert not localised.targets and localised.failures
+    assert all(f.reason.startswith("uncertain: ") for f in localised.failures)
+    without = [f for f in localised.failures if f.reason.startswith("uncertain: no cut region: ")]
+    assert without and all("no valid interval after the clearances" in f.reason for f in without)
+    assert not localised.region_notes
+
+
+def test_with_without_region_point_such_a_cut_stays_at_its_pose_with_a_note(
+    perceived: tuple[PerceptionResult, CameraModel, np.ndarray],
+) -> None:
+    result, camera, depth = perceived
+    region = CutRegionSettings(bud_clearance_m=0.1, upper_clearance_m=0.1)
+    settings = LocalisationSettings(region=region, without_region="point")
     localised = localise(result.selection.points, result.graph, depth, camera, settings)
     assert localised.targets
     assert all(f.reason.startswith("uncertain: ") for f in localised.failures)

@@ -99,8 +99,10 @@ def test_localisation_reports_a_cut_with_a_node_counted_twice_as_uncertain(
     assert f"pp{above.id}" in {t.id for t in moved.targets}
     assert moved.recounts[f"pp{above.id}"].startswith(f"counted again from pp{cut.id}")
     assert moved.to_dict()["recounts"] == moved.recounts
-    # Switched off, every selected cut is localised.
-    off = localise(doubled, result.graph, depth, camera, LocalisationSettings(min_internode_m=0))
+    # Switched off (and cuts without a region kept at their point), every selected cut is
+    # localised.
+    off_settings = LocalisationSettings(min_internode_m=0, without_region="point")
+    off = localise(doubled, result.graph, depth, camera, off_settings)
     assert off.failures == ()
     assert len(off.targets) == len(plain.targets) + len(plain.failures)
 

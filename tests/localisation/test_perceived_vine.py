@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from prunebot.camera import CameraModel
+from prunebot.geometry import distance_to_polyline
 from prunebot.localisation.depth_image import load_depth
 from prunebot.localisation.perceived_vine import PerceivedVineSettings, perceive_vine
 from prunebot.perception.categories import Category
@@ -75,13 +76,49 @@ def test_lines_cut_off_by_the_image_border_go_on_beyond_it(sim_scene: Path) -> N
         assert reach == pytest.approx(0.3, abs=0.01)
 
 
+def test_each_cane_gets_a_base_piece_down_to_its_parent_s_line(sim_scene: Path) -> None:
+    """The spur between the cordon's centre line and a cane's first traced point is an obstacle."""
+    camera = CameraModel.load_yaml(sim_scene / "camera.yaml")
+    graph = perceive(load_coco(sim_scene / "instances.json")).graph
+    depth = load_depth(sim_scene / "depth.npy")
+    vine = perceive_vine(graph, depth, camera)
+    lines = {line.item_id: line for line in vine.lines}
+    scene = json.loads((sim_scene / "scene.json").read_text())
+    T = np.array(scene["T_base_row"])
+    spurs = {}  # cane id -> the spur it grows from, base frame
+    for cordon in scene["vine"]["cordons"]:
+        for spur in cordon["spurs"]:
+            spurs[tuple(spur["points"][-1])] = np.array(spur["points"]) @ T[:3, :3].T + T[:3, 3]
+    assert len(vine.bases) >= 5
+    for base in vine.bases:
+        cane, parent = lines[base.cane_id], lines[graph.item(base.cane_id).parent_id or -1]
+        assert np.array_equal(base.points_base[-1], cane.points_base[0])
+        assert distance_to_polyline(base.points_base[:1], parent.points_base)[0] < 1e-9
+        assert np.linalg.norm(base.points_base[-1] - base.points_base[0]) <= 0.1
+        if parent.category is Category.CORDON:
+            assert base.radius_m == max(cane.radius_m, 0.5 * parent.radius_m)
+    # Most of the spurs' stubs now lie inside some base piece.
+    pieces = [(b.points_base, b.radius_m) for b in vine.bases]
+    covered = [
+        any(distance_to_polyline(points[-1:], line)[0] <= r + 0.01 for line, r in pieces)
+        for points in spurs.values()
+    ]
+    assert np.mean(covered) >= 0.7
+    ids = [c["id"] for c in vine.description()["vine"]["canes"]]
+    assert {f"{b.cane_id}-base" for b in vine.bases} <= set(ids)
+    none = perceive_vine(graph, depth, camera, PerceivedVineSettings(base_gap_m=0.0))
+    assert not none.bases and len(none.description()["vine"]["canes"]) == len(vine.lines)
+
+
 def test_the_description_loads_as_labelled_obstacles(sim_scene: Path) -> None:
     camera = CameraModel.load_yaml(sim_scene / "camera.yaml")
     graph = perceive(load_coco(sim_scene / "instances.json")).graph
     vine = perceive_vine(graph, load_depth(sim_scene / "depth.npy"), camera)
     obstacles = obstacles_from_description(vine.description(), folder=sim_scene)
     ids = {piece.cane_id for piece in obstacles.pieces}
-    assert ids == {str(line.item_id) for line in vine.lines}
+    assert ids == {str(line.item_id) for line in vine.lines} | {
+        f"{b.cane_id}-base" for b in vine.bases
+    }
     assert all(piece.exemptible for piece in obstacles.pieces)
 
 

@@ -7,8 +7,10 @@ turns them into a `ValidationScene` with `source = "perceived"`:
 - every `vine.canes` entry (a cane or a cordon centre line with one radius; perception does not
   say which) becomes a cane of a `VineModel` with a constant-radius tube, in a row frame that is
   the base frame (`T_base_row` = identity). What perception does not know is left empty: no
-  cordons, nodes or trellis in the model, no parent (`parent_id` -1, habit upright). Cane ids
-  must be integers (perception's instance ids);
+  cordons, nodes or trellis in the model, no parent (`parent_id` -1, habit upright). Canes are
+  the entries with integer ids (perception's instance ids); the pieces planning adds around them
+  (a cane's base piece `<id>-base`, a further view's `<view>/<id>.<k>`) are wood of no known cane,
+  static meshes;
 - every other entry (`vine` capsules, boxes, meshes; the whole `trellis` group) becomes a
   `StaticObstacle` mesh: a vine capsule with a `cane_id` counts as that cane;
 - the reference cuts are the targets: the point of `T_base_cut`, the measured `cane_tangent`
@@ -126,8 +128,15 @@ def _vine(path: Path, settings: SimSettings) -> tuple[tuple[Cane, ...], tuple[St
         description = load_obstacle_description(path)
     except (ConfigError, AssetNotFoundError) as exc:
         raise PlanFolderError(str(exc)) from exc
+    meshes = settings.meshes
     canes: list[Cane] = []
+    obstacles: list[StaticObstacle] = []
     for entry in description.vine.canes:
+        if not _is_instance_id(entry.id):
+            mesh = _tube_mesh(entry.points_base, entry.radius_m, meshes)
+            if mesh is not None:
+                obstacles.append(StaticObstacle(f"vine line {entry.id}", "vine", mesh))
+            continue
         cane = _cane(entry, where=str(path))
         if cane is not None:
             canes.append(cane)
@@ -135,8 +144,6 @@ def _vine(path: Path, settings: SimSettings) -> tuple[tuple[Cane, ...], tuple[St
     repeated = sorted({i for i in ids if ids.count(i) > 1})
     if repeated:
         raise PlanFolderError(f"{path}: cane ids {repeated} appear more than once")
-    meshes = settings.meshes
-    obstacles: list[StaticObstacle] = []
     for role, group in description.groups():
         try:
             obstacles += _group_obstacles(group, role=role, meshes=meshes)
@@ -145,15 +152,17 @@ def _vine(path: Path, settings: SimSettings) -> tuple[tuple[Cane, ...], tuple[St
     return tuple(canes), tuple(obstacles)
 
 
+def _is_instance_id(text: str) -> bool:
+    try:
+        int(text)
+    except ValueError:
+        return False
+    return True
+
+
 def _cane(entry: CaneLine, *, where: str) -> Cane | None:
     text = entry.id
-    try:
-        cane_id = int(text)
-    except ValueError:
-        raise PlanFolderError(
-            f"{where}: cane id {text!r} is not an integer; the validator meshes perceived "
-            "canes under perception's instance ids"
-        ) from None
+    cane_id = int(text)
     points = _polyline(entry.points_base)
     if len(points) < 2:
         logger.warning("%s: cane %s has fewer than two distinct points; left out", where, text)
@@ -180,6 +189,18 @@ def _polyline(points: np.ndarray) -> np.ndarray:
     return kept
 
 
+def _tube_mesh(points: np.ndarray, radius_m: float, meshes: MeshSettings) -> TriMesh | None:
+    """A tube of constant radius along `points` (None: fewer than two distinct points)."""
+    kept = _polyline(points)
+    if len(kept) < 2:
+        return None
+    return tube_mesh(
+        Tube(kept, np.full(len(kept), radius_m)),
+        sides=meshes.tube_sides,
+        max_ring_spacing_m=meshes.max_ring_spacing_m,
+    )
+
+
 def _group_obstacles(
     group: ObstacleGroup, *, role: str, meshes: MeshSettings
 ) -> list[StaticObstacle]:
@@ -187,14 +208,7 @@ def _group_obstacles(
     kind: Literal["trellis", "vine"] = "trellis" if role == "trellis" else "vine"
 
     def tube(points: np.ndarray, radius: float) -> TriMesh | None:
-        kept = _polyline(points)
-        if len(kept) < 2:
-            return None
-        return tube_mesh(
-            Tube(kept, np.full(len(kept), radius)),
-            sides=meshes.tube_sides,
-            max_ring_spacing_m=meshes.max_ring_spacing_m,
-        )
+        return _tube_mesh(points, radius, meshes)
 
     found: list[StaticObstacle] = []
     if role == "trellis":

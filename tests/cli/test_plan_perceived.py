@@ -161,7 +161,7 @@ def test_further_views_join_the_perceived_obstacles(
     assert "view folder" in capsys.readouterr().err
 
 
-def test_further_views_are_only_for_perceived_obstacles(
+def test_further_views_feed_the_node_count_whatever_the_obstacles(
     sim_scene: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     view = tmp_path / "again"
@@ -170,4 +170,12 @@ def test_further_views_are_only_for_perceived_obstacles(
     argv = ["plan", "--scene", str(sim_scene), "--view", str(view), "--out", str(out)]
     assert run(argv) == 0  # --obstacles scene, the scene mode's default
     notes = json.loads((out / "plan.json").read_text())["notes"]
-    assert "--view left unused: further views join perceived obstacles only" in notes
+    assert not any(n.startswith("--view left unused") for n in notes)
+    config = tmp_path / "planning.yaml"
+    config.write_text("version: 1\nplanning:\n  view_fusion:\n    nodes:\n      enabled: false\n")
+    again = tmp_path / "again-out"
+    argv = ["plan", "--scene", str(sim_scene), "--view", str(view), "--out", str(again)]
+    assert run([*argv, "--config", str(config)]) == 0
+    notes = json.loads((again / "plan.json").read_text())["notes"]
+    unused = "--view left unused: further views join the node count and perceived obstacles only"
+    assert unused in notes

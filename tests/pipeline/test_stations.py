@@ -119,7 +119,7 @@ def test_each_station_perceives_its_own_views_unless_told_to_join_earlier_ones(
     two_stations: DemoRun,
 ) -> None:
     plan = json.loads((two_stations.out / "stations" / "1" / "plan" / "plan.json").read_text())
-    (note,) = [n for n in plan["notes"] if "further view" in n]
+    (note,) = [n for n in plan["notes"] if n.startswith("obstacles from")]
     assert "station 0" not in note  # `earlier_views` is off by default
     # With it on, station 1 gets station 0's views, carried by the base's move along the row.
     views = _StationViews(
@@ -189,7 +189,7 @@ def test_with_earlier_views_the_second_station_joins_the_first_station_s_views(
     run = run_demo_cli(tmp_path / "demo", config, "--stations", "0,0.4")
     assert run.status == 0, run.printed
     plan = json.loads((run.out / "stations" / "1" / "plan" / "plan.json").read_text())
-    (note,) = [n for n in plan["notes"] if "further view" in n]
+    (note,) = [n for n in plan["notes"] if n.startswith("obstacles from")]
     views = sorted(p.name for p in (run.out / "stations" / "0" / "scene" / "views").iterdir())
     assert f"from {2 * len(views) + 1} further views" in note
     assert "from station 0/capture" in note

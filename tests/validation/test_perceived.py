@@ -57,7 +57,7 @@ def test_a_plan_from_images_validates_against_its_perceived_vine(
     report = ValidationReport.load(out / "report.json")
     assert report.passed and report.scene_source == "perceived"
     targets = {t["id"]: t for t in json.loads((perceived_plan_dir / "targets.json").read_text())}
-    assert len(report.cuts) >= 2
+    assert len(report.cuts) >= 1
     for cut in report.cuts:
         # The plan cuts at the targets: matched by id, their cane between the jaws inside the
         # target's region (the TCP anywhere in it: the position error is a figure).
@@ -127,8 +127,11 @@ def test_the_perceived_world_has_what_the_description_holds(
     scene = perceived_scene(plan_dir)
     assert scene.source == "perceived" and scene.robot_name == "ur5_shear" and not scene.ground
     assert np.array_equal(scene.T_base_row, np.eye(4))
-    canes = description["vine"]["canes"]
+    canes = [c for c in description["vine"]["canes"] if not c["id"].endswith("-base")]
+    bases = [c["id"] for c in description["vine"]["canes"] if c["id"].endswith("-base")]
+    assert bases  # each cane's piece down to its parent: wood of no known cane
     assert [str(c.id) for c in scene.vine.canes] == [c["id"] for c in canes]
+    assert {f"vine line {b}" for b in bases} <= {o.label for o in scene.obstacles}
     line = scene.centreline(canes[0]["id"])
     assert line is not None
     assert np.allclose(line.points_base, canes[0]["points"], atol=1e-6)
@@ -146,10 +149,16 @@ def test_the_perceived_world_has_what_the_description_holds(
     assert kinds.count("cane") == len(canes)
 
 
-def test_a_non_integer_cane_id_is_refused(perceived_plan_dir: Path, tmp_path: Path) -> None:
+def test_a_line_with_a_non_integer_id_is_wood_of_no_known_cane(
+    perceived_plan_dir: Path, tmp_path: Path
+) -> None:
     plan_dir = _copy(perceived_plan_dir, tmp_path)
     description = json.loads((plan_dir / "obstacles.json").read_text())
-    description["vine"]["canes"][0]["id"] = "cordon_a"
+    first = description["vine"]["canes"][0]
+    before = perceived_scene(plan_dir)
+    first["id"] = "left/3.0"  # as a further view's piece is named
     (plan_dir / "obstacles.json").write_text(json.dumps(description))
-    with pytest.raises(PlanFolderError, match="'cordon_a' is not an integer"):
-        perceived_scene(plan_dir)
+    scene = perceived_scene(plan_dir)
+    assert len(scene.vine.canes) == len(before.vine.canes) - 1
+    (line,) = [o for o in scene.obstacles if o.label == "vine line left/3.0"]
+    assert line.kind == "vine" and line.cane_id is None

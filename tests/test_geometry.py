@@ -11,6 +11,7 @@ from prunebot.geometry import (
     Pose,
     distance_to_polyline,
     matrix_from_quaternion,
+    nearest_on_polyline,
     quaternion_xyzw,
     rotation_z,
     transform_points,
@@ -78,3 +79,15 @@ def test_distance_to_a_polyline_and_to_a_single_point() -> None:
     points = np.array([[0.5, 0.2, 0.0], [1.5, 0.5, 0.0], [-1.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
     assert np.allclose(distance_to_polyline(points, line), [0.2, 0.5, 1.0, 1.0])
     assert np.allclose(distance_to_polyline(points[:1], line[:1]), [np.hypot(0.5, 0.2)])
+
+
+def test_the_nearest_point_of_a_polyline_and_its_distance() -> None:
+    line = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    points = np.array([[0.5, 0.2, 0.0], [2.0, 0.5, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.5, 0.3]])
+    nearest, gaps = nearest_on_polyline(points, line)
+    expected = np.array([[0.5, 0.0, 0.0], [1.0, 0.5, 0.0], [0.0, 0.0, 0.0], [1.0, 0.5, 0.0]])
+    assert np.allclose(nearest, expected)
+    assert np.allclose(gaps, [0.2, 1.0, 1.0, 0.3])
+    assert np.allclose(gaps, distance_to_polyline(points, line))
+    one, gap = nearest_on_polyline(points[:1], line[:1])
+    assert np.allclose(one, line[:1]) and np.isclose(gap[0], np.hypot(0.5, 0.2))

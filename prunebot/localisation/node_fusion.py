@@ -18,8 +18,8 @@ in 3-D:
   position); else it is a node the capture missed. Missed nodes of several views within
   `same_node_m` of each other are one node, at their mean position.
 
-A missed node seen from at least `min_views` views joins the graph: a node item on its cane,
-drawn as a disc of the cane's radius at the capture pixel of its centre-line point, among the
+A missed node seen from at least `min_views` views joins the graph: a node item on its cane
+(score 1), a disc of the cane's radius at the capture pixel of its centre-line point, among the
 cane's children in the order the graph builder gives them (distance from the cane's base in the
 image), with an issue saying which views saw it. The pruning points and the policy then run on
 the fused graph, so the count of kept nodes uses every view, and localisation lifts the cut
@@ -34,7 +34,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import Any
 
 import numpy as np
 from pydantic import Field
@@ -115,16 +114,6 @@ class FusedNode:
     arc_m: float
     xy: XY
     views: tuple[str, ...]
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form."""
-        return {
-            "item_id": self.item_id,
-            "cane_id": self.cane_id,
-            "arc_m": self.arc_m,
-            "xy": list(self.xy),
-            "views": list(self.views),
-        }
 
 
 @dataclass(frozen=True, eq=False)

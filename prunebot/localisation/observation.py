@@ -132,16 +132,11 @@ def observe_cuts(
     if views:
         times["views"] = time.perf_counter() - started - times["perception"]
     fused: tuple[FusedNode, ...] = ()
-    if seen and (node_fusion or NodeFusionSettings()).enabled:
+    node_fusion = node_fusion or NodeFusionSettings()
+    if seen and node_fusion.enabled:
         begun = time.perf_counter()
-        fusion = fuse_view_nodes(
-            perceived.graph,
-            observation.depth_m,
-            observation.camera,
-            seen,
-            node_fusion or NodeFusionSettings(),
-            centre_lines,
-        )
+        capture = (perceived.graph, observation.depth_m, observation.camera)
+        fusion = fuse_view_nodes(*capture, seen, node_fusion, centre_lines)
         if fusion.added:
             perceived = reselect(perceived, fusion.graph)
         fused = fusion.added

@@ -121,3 +121,21 @@ def nearest_on_polyline(points: np.ndarray, line: np.ndarray) -> tuple[np.ndarra
     k = np.argmin(gaps, axis=1)
     rows = np.arange(len(points))
     return nearest[rows, k], np.asarray(gaps[rows, k])
+
+
+def arc_length_at(line: np.ndarray, arcs: np.ndarray, q: np.ndarray) -> tuple[float, float]:
+    """Where along the polyline `line` (K, d) the point nearest `q` (d,) lies, and how far.
+
+    `arcs` (K,) are the arc lengths of the polyline's points (any unit: e.g. metres along a 3-D
+    line whose image is `line`); returns the interpolated arc length of the nearest point and
+    the distance from `q` to it (in `line`'s unit).
+    """
+    line = np.asarray(line, dtype=float)
+    q = np.asarray(q, dtype=float)
+    a, b = line[:-1], line[1:]
+    ab = b - a
+    length2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
+    t = np.clip(np.einsum("ij,ij->i", q - a, ab) / length2, 0.0, 1.0)
+    gaps = np.linalg.norm(a + t[:, None] * ab - q, axis=1)
+    k = int(np.argmin(gaps))
+    return float(arcs[k] + t[k] * (arcs[k + 1] - arcs[k])), float(gaps[k])

@@ -9,6 +9,7 @@ from pydantic import ValidationError
 
 from prunebot.geometry import (
     Pose,
+    arc_length_at,
     distance_to_polyline,
     matrix_from_quaternion,
     nearest_on_polyline,
@@ -91,3 +92,13 @@ def test_the_nearest_point_of_a_polyline_and_its_distance() -> None:
     assert np.allclose(gaps, distance_to_polyline(points, line))
     one, gap = nearest_on_polyline(points[:1], line[:1])
     assert np.allclose(one, line[:1]) and np.isclose(gap[0], np.hypot(0.5, 0.2))
+
+
+def test_a_pixel_is_carried_to_the_arc_length_of_the_nearest_point() -> None:
+    line = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])  # an image of a line ...
+    arcs = np.array([0.0, 0.1, 0.3])  # ... whose points lie these arc lengths along it
+    assert arc_length_at(line, arcs, np.array([5.0, 1.0]))[0] == pytest.approx(0.05)
+    assert arc_length_at(line, arcs, np.array([11.0, 5.0]))[0] == pytest.approx(0.2)
+    assert arc_length_at(line, arcs, np.array([-3.0, 0.0]))[0] == pytest.approx(0.0)
+    distances = [arc_length_at(line, arcs, np.array(q))[1] for q in ([5, 1], [11, 5], [-3, 0])]
+    assert distances == pytest.approx([1.0, 1.0, 3.0])

@@ -39,8 +39,8 @@ import numpy as np
 from pydantic import Field
 
 from prunebot.camera import CameraModel
+from prunebot.geometry import arc_length_at
 from prunebot.localisation.depth_image import DepthImage
-from prunebot.localisation.internode_region import arc_position_px
 from prunebot.localisation.mask_depth import DepthSamplingSettings, mask_depth
 from prunebot.localisation.perceived_vine import (
     CentreLine,
@@ -214,17 +214,8 @@ def _capture_node_arcs(graph: PlantGraph, cane: _CaneLine) -> list[float]:
     arcs = []
     for child in graph.children(cane.cane_id):
         if child.category is Category.NODE:
-            arcs.append(_arc_at_pixel(cane, child.anchor_xy))
+            arcs.append(arc_length_at(cane.pixels, cane.arcs_m, np.asarray(child.anchor_xy))[0])
     return arcs
-
-
-def _arc_at_pixel(cane: _CaneLine, xy: XY) -> float:
-    """The arc length [m] of the line point whose pixel is nearest `xy` (between samples)."""
-    arc_px, _ = arc_position_px(cane.pixels, xy)
-    arcs_px = np.concatenate(
-        ([0.0], np.cumsum(np.linalg.norm(np.diff(cane.pixels, axis=0), axis=1)))
-    )
-    return float(np.interp(arc_px, arcs_px, cane.arcs_m))
 
 
 def _view_nodes(view: ViewGraph, depth: DepthSamplingSettings) -> list[np.ndarray]:
@@ -247,25 +238,14 @@ def _sighting(
     view: str, p_base: np.ndarray, canes: Sequence[_CaneLine], settings: NodeFusionSettings
 ) -> _Sighting | None:
     """The cane a view's node lies on and where along it, or None (on none, or ambiguous)."""
-    feet = [(*_foot(cane, p_base), cane) for cane in canes]
-    feet.sort(key=lambda f: f[0])
-    distance, arc, cane = feet[0]
+    feet = [(*arc_length_at(cane.points_base, cane.arcs_m, p_base), cane) for cane in canes]
+    feet.sort(key=lambda f: f[1])
+    arc, distance, cane = feet[0]
     if distance > cane.radius_m + settings.tolerance_m:
         return None
-    if len(feet) > 1 and feet[1][0] - distance <= settings.ambiguity_m:
+    if len(feet) > 1 and feet[1][1] - distance <= settings.ambiguity_m:
         return None
     return _Sighting(view, cane.cane_id, arc)
-
-
-def _foot(cane: _CaneLine, p: np.ndarray) -> tuple[float, float]:
-    """Distance [m] of `p` to the cane's centre line and the arc length [m] of its foot."""
-    a, b = cane.points_base[:-1], cane.points_base[1:]
-    ab = b - a
-    t = np.clip(((p - a) * ab).sum(axis=1) / np.maximum((ab * ab).sum(axis=1), 1e-18), 0.0, 1.0)
-    feet = a + t[:, None] * ab
-    gaps = np.linalg.norm(feet - p, axis=1)
-    k = int(np.argmin(gaps))
-    return float(gaps[k]), float(cane.arcs_m[k] + t[k] * (cane.arcs_m[k + 1] - cane.arcs_m[k]))
 
 
 def _missed_nodes(

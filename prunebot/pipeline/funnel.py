@@ -53,7 +53,7 @@ from prunebot.formats.json_files import read_json
 from prunebot.formats.plan_folder import check_plan_schema
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget, load_targets
-from prunebot.geometry import distance_to_polyline
+from prunebot.geometry import arc_length_at, distance_to_polyline
 from prunebot.perception.coco import load_coco
 from prunebot.sim.cut_regions import (
     BUD_CLEARANCE_M,
@@ -568,20 +568,9 @@ def _same_internode(point: _Point, region: TrueCutRegion, view: _StationView) ->
     else:
         samples_px, depth = view.camera.project(_interval_samples(point.target.cut_region))
         pixels = samples_px[depth > 0] if np.any(depth > 0) else np.array([point.pixel])
-    s = [_arc_length_at(line_px[keep], arcs[keep], p) for p in pixels]
+    s = [arc_length_at(line_px[keep], arcs[keep], p)[0] for p in pixels]
     lo, hi = region.cane_interval_m
     return max(s) >= lo - 1e-9 and min(s) <= hi + 1e-9
-
-
-def _arc_length_at(line: np.ndarray, arcs: np.ndarray, q: np.ndarray) -> float:
-    """The arc length of the point of the polyline `line` (K, d) nearest to `q` (d,)."""
-    a, b = line[:-1], line[1:]
-    ab = b - a
-    length2 = np.einsum("ij,ij->i", ab, ab)
-    t = np.clip(np.einsum("ij,ij->i", q - a, ab) / np.where(length2 > 0, length2, 1.0), 0, 1)
-    nearest = a + t[:, None] * ab
-    k = int(np.argmin(np.linalg.norm(nearest - q, axis=1)))
-    return float(arcs[k] + t[k] * (arcs[k + 1] - arcs[k]))
 
 
 def _distance_to_cane(region: CutRegion, cane_id: int, view: _StationView) -> float:

@@ -206,18 +206,14 @@ def _group_obstacles(
 ) -> list[StaticObstacle]:
     """Static meshes of one description group (`vine` without its canes, or `trellis`)."""
     kind: Literal["trellis", "vine"] = "trellis" if role == "trellis" else "vine"
-
-    def tube(points: np.ndarray, radius: float) -> TriMesh | None:
-        return _tube_mesh(points, radius, meshes)
-
     found: list[StaticObstacle] = []
     if role == "trellis":
         for line in group.canes:
-            mesh = tube(line.points_base, line.radius_m)
+            mesh = _tube_mesh(line.points_base, line.radius_m, meshes)
             if mesh is not None:
                 found.append(StaticObstacle(f"trellis line {line.id}", kind, mesh))
     for i, capsule in enumerate(group.capsules):
-        mesh = tube(np.vstack((capsule.a_base, capsule.b_base)), capsule.radius_m)
+        mesh = _tube_mesh(np.vstack((capsule.a_base, capsule.b_base)), capsule.radius_m, meshes)
         cane_id = capsule.cane_id if role == "vine" else None
         if mesh is None:
             continue

@@ -17,22 +17,16 @@ from prunebot.perception.plant_graph import PlantGraph
 from prunebot.perception.pruning_policy import CaneReason
 from prunebot.perception.segmentation import Segmentation
 from prunebot.robot.model import Robot
-from prunebot.sim.generate import capture_configuration, simulate, write_scene
 from prunebot.sim.vine_model import VineModel
-from tests.sim.conftest import small_settings
+from tests.sim.conftest import write_scene_with_views
 
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory: pytest.TempPathFactory, ur5: Robot) -> SimScene:
-    settings = small_settings(camera={"width_px": 640, "height_px": 360})
-    q = capture_configuration(ur5, settings)
-    views = [
-        ("left", q + np.array([0.12, 0.0, 0.0, 0.0, 0.0, 0.0])),
-        ("up", q + np.array([0.0, -0.08, 0.0, 0.0, 0.0, 0.0])),
-    ]
     out = tmp_path_factory.mktemp("scene")
-    write_scene(simulate(settings, seed=3, robot=ur5, views=views), settings, out)
-    return SimScene.load(out)
+    return SimScene.load(
+        write_scene_with_views(out, ur5, seed=3, size_px=(640, 360), left_rad=0.12)
+    )
 
 
 def _capture(scene: SimScene) -> Observation:

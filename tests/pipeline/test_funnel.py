@@ -20,7 +20,6 @@ from prunebot.pipeline.funnel import (
     Funnel,
     FunnelSettings,
     StationFiles,
-    _arc_length_at,
     _short,
     _Skipped,
     _skipped_stage,
@@ -297,11 +296,3 @@ def test_reasons_lose_their_figures() -> None:
     assert _skipped_stage(dominated) == ("no candidate", "dominated")
     transit = _Skipped("no transit to the pre-cut pose: RRTConnect found no path in 0.50 s", None)
     assert _skipped_stage(transit) == ("gate", "no transit to the pre-cut pose")
-
-
-def test_a_pixel_is_carried_to_the_arc_length_of_the_nearest_point() -> None:
-    line = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0]])
-    arcs = np.array([0.0, 0.1, 0.3])
-    assert _arc_length_at(line, arcs, np.array([5.0, 1.0])) == pytest.approx(0.05)
-    assert _arc_length_at(line, arcs, np.array([11.0, 5.0])) == pytest.approx(0.2)
-    assert _arc_length_at(line, arcs, np.array([-3.0, 0.0])) == pytest.approx(0.0)

@@ -19,21 +19,13 @@ from prunebot.pipeline.plan import INPUT_MODES, MovedView, PlanInputs, PlanReque
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.progress import no_progress
 from prunebot.robot.model import Robot
-from prunebot.sim.generate import capture_configuration, simulate, write_scene
-from tests.sim.conftest import small_settings
+from tests.sim.conftest import write_scene_with_views
 
 
 @pytest.fixture(scope="module")
 def scene_with_views(tmp_path_factory: pytest.TempPathFactory, ur5: Robot) -> Path:
-    settings = small_settings(camera={"width_px": 480, "height_px": 270})
-    q = capture_configuration(ur5, settings)
-    views = [
-        ("left", q + np.array([0.15, 0.0, 0.0, 0.0, 0.0, 0.0])),
-        ("up", q + np.array([0.0, -0.08, 0.0, 0.0, 0.0, 0.0])),
-    ]
     out = tmp_path_factory.mktemp("scene")
-    write_scene(simulate(settings, seed=2, robot=ur5, views=views), settings, out)
-    return out
+    return write_scene_with_views(out, ur5, seed=2, size_px=(480, 270), left_rad=0.15)
 
 
 def _inputs(scene: Path, settings: PlanningSettings | None = None, **extra: object) -> PlanInputs:

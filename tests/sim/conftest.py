@@ -5,11 +5,12 @@ from __future__ import annotations
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from prunebot.robot.model import Robot
-from prunebot.sim.generate import SimCapture, simulate
+from prunebot.sim.generate import SimCapture, capture_configuration, simulate, write_scene
 from prunebot.sim.vine_settings import SimSettings
 
 SMALL = {
@@ -22,6 +23,21 @@ SMALL = {
 def small_settings(**overrides: object) -> SimSettings:
     data = {**SMALL, **overrides}
     return SimSettings.model_validate(data)
+
+
+def write_scene_with_views(
+    out: Path, robot: Robot, *, seed: int, size_px: tuple[int, int], left_rad: float
+) -> Path:
+    """A small scene folder with two scan views: `left` (the base joint turned by `left_rad`)
+    and `up` (the shoulder lifted by 0.08 rad), both from the capture configuration."""
+    settings = small_settings(camera={"width_px": size_px[0], "height_px": size_px[1]})
+    q = capture_configuration(robot, settings)
+    views = [
+        ("left", q + np.array([left_rad, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        ("up", q + np.array([0.0, -0.08, 0.0, 0.0, 0.0, 0.0])),
+    ]
+    write_scene(simulate(settings, seed=seed, robot=robot, views=views), settings, out)
+    return out
 
 
 @pytest.fixture(scope="session")

@@ -492,11 +492,15 @@ def _perceived_inputs(
     q_start: np.ndarray | None,
     default_obstacles: str,
 ) -> PlanInputs:
-    views = load_views(request, scene)
+    source = "vine file" if request.vine is not None else request.obstacles or default_obstacles
+    if source not in (*OBSTACLE_SOURCES, "vine file"):
+        raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
+    fusion = request.settings.view_fusion
+    views_used = fusion.nodes.enabled or source == "perceived"
+    views = load_views(request, scene) if views_used else ()
     for v in request.views or ():
         view = ViewFolder(Path(v))
         files += [view.rgb, view.depth, view.camera, view.segmentation]
-    fusion = request.settings.view_fusion
     observed = observe_cuts(
         observation,
         perception=request.perception,
@@ -510,11 +514,8 @@ def _perceived_inputs(
     view_notes = _node_notes(observed)
     if request.vine is not None:
         files.append(request.vine)
-        obstacles, source = _vine_file(request), "vine file"
+        obstacles = _vine_file(request)
     else:
-        source = request.obstacles or default_obstacles
-        if source not in OBSTACLE_SOURCES:
-            raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
         started = time.perf_counter()
         built = OBSTACLE_SOURCES[source](ObstacleRequest(request, scene, observation, observed))
         obstacles, description = built.obstacles, built.description
@@ -522,7 +523,7 @@ def _perceived_inputs(
         times = {**observed.stage_times, "obstacles": time.perf_counter() - started}
         observed = dataclasses.replace(observed, stage_times=times)
         progress("obstacles", 1, 1)
-    if request.views and not fusion.nodes.enabled and source != "perceived":
+    if request.views and not views_used:
         view_notes.append(
             "--view left unused: further views join the node count and perceived obstacles only"
         )

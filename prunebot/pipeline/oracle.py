@@ -34,9 +34,9 @@ from prunebot.formats.ground_truth import GroundTruthCut, load_ground_truth
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget
 from prunebot.pipeline.plan import PlanInputs, with_floor
-from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.planning_settings import PlanningSettings
-from prunebot.planning.vine_obstacles import VineObstacles, scene_obstacles
+from prunebot.planning.start_release import release_at_start
+from prunebot.planning.vine_obstacles import scene_obstacles
 from prunebot.robot.model import Robot
 from prunebot.sim.cut_regions import BUD_CLEARANCE_M, UPPER_CLEARANCE_M, true_cut_region
 from prunebot.sim.vine_model import ParentKind, VineModel
@@ -111,7 +111,14 @@ def oracle_inputs(
         settings.collision.floor_z_m,
         scene,
     )
-    obstacles, released = _free_start(obstacles, robot, settings, scene.q_capture)
+    names = {p.name for p in obstacles.pieces}
+    obstacles, released = release_at_start(
+        obstacles,
+        robot,
+        settings.collision,
+        scene.q_capture,
+        lambda name: name if name in names else None,
+    )
     inputs = PlanInputs(
         targets=targets,
         obstacles=obstacles,
@@ -121,22 +128,6 @@ def oracle_inputs(
         obstacle_source="scene",
     )
     return OracleInputs(inputs, released)
-
-
-def _free_start(
-    obstacles: VineObstacles, robot: Robot, settings: PlanningSettings, q_start: np.ndarray
-) -> tuple[VineObstacles, tuple[str, ...]]:
-    """`obstacles` without the pieces the robot touches at `q_start`, and their names."""
-    c = settings.collision
-    released: list[str] = []
-    while len(released) < len(obstacles.pieces) + 1:
-        checker = CollisionChecker.from_settings(robot, obstacles, c)
-        contact = checker.contact(q_start)
-        if contact is None or not any(p.name == contact.other for p in obstacles.pieces):
-            break  # free, or a self-collision the planner will report
-        released.append(contact.other)
-        obstacles = VineObstacles(tuple(p for p in obstacles.pieces if p.name != contact.other))
-    return obstacles, tuple(released)
 
 
 def square_approach(ray_base: np.ndarray, tangent_base: np.ndarray) -> np.ndarray:

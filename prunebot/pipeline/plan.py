@@ -47,9 +47,9 @@ from prunebot.localisation.occupancy import build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
 from prunebot.localisation.view_fusion import ViewCanes, fuse_descriptions
 from prunebot.perception.settings import PerceptionSettings
-from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import occupancy_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.start_release import release_at_start
 from prunebot.planning.trellis_obstacles import TRELLIS_CROP_RADIUS_M, trellis_obstacles
 from prunebot.planning.vine_obstacles import (
     VineObstacles,
@@ -292,19 +292,13 @@ def _release_view_pieces_at_start(
     the note names it; a touch of the capture's own canes is still refused by the planner.
     """
     added = {c["id"] for c in description["vine"]["canes"] if "/" in str(c["id"])}
-    c = settings.collision
-    released: list[str] = []
-    while True:
-        checker = CollisionChecker.from_settings(robot, obstacles, c)
-        contact = checker.contact(q_start)
-        cane = _view_cane_of(contact.other, added) if contact is not None else None
-        if contact is None or cane is None:
-            break
-        released.append(cane)
-        prefix = f"vine/{cane}/"
-        obstacles = VineObstacles(
-            tuple(p for p in obstacles.pieces if not p.name.startswith(prefix))
-        )
+
+    def view_cane_of(piece_name: str) -> str | None:
+        return next((c for c in added if piece_name.startswith(f"vine/{c}/")), None)
+
+    obstacles, released = release_at_start(
+        obstacles, robot, settings.collision, q_start, view_cane_of
+    )
     if not released:
         return obstacles, []
     names = ", ".join(released)
@@ -312,14 +306,6 @@ def _release_view_pieces_at_start(
         f"the start configuration touches {names} (seen from a further view): left out of the "
         "collision scene"
     ]
-
-
-def _view_cane_of(piece_name: str, added: set[str]) -> str | None:
-    """The further view's cane a piece (`vine/<view>/<id>.<k>/...`) belongs to, or None."""
-    for cane in added:
-        if piece_name.startswith(f"vine/{cane}/"):
-            return cane
-    return None
 
 
 def _fusion_notes(added: dict[str, list[str]]) -> list[str]:

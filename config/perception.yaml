@@ -44,8 +44,9 @@ cane_joining:        # canes an occluder splits into pieces, joined again
   enabled: true
   max_gap_px: 40.0          # [px] tip of the lower piece to the base of the upper one
   max_bend_deg: 30.0        # [deg] the pieces run on in one direction
-  min_hidden_fraction: 0.6  # the gap must be hidden by another instance
+  min_hidden_fraction: 0.6  # the gap must be hidden: by another instance, or at the cane's depth
   max_depth_step_m: 0.03    # [m] the two ends at about one depth (with a depth image)
+  hidden_depth_m: 0.01      # [m] a gap pixel this near the pieces' depth is wood on the cane
   max_rounds: 4
 
 checks:

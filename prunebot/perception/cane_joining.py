@@ -6,15 +6,23 @@ The plant graph sees the lower piece as a short cane ending at the occluder (its
 stops there: "nothing above the kept nodes"), and the upper piece as a cane of its own, either
 unconnected or grown from the occluding cane. Both lose their cut.
 
-A piece `upper` continues a connected cane `lower` across an occluder when
+The gap is often the cane's own bud: its node's mask interrupts the cane's, or the segmentation
+missed the bud and left a hole there.
+
+Each piece's end is measured over a window of at least three cane widths (`_end`): its
+direction is the principal axis of the mask pixels there, and the end is the centre of the end
+cap (the pixels within half a width of the farthest along that axis), not a corner of it. A
+piece shorter there than twice its width (the stub between the cordon and a first bud) has no
+direction of its own. A piece `upper` continues a connected cane `lower` across an occluder when
 - `upper` is unconnected or grows from another cane (never from the cordon);
-- the tip of `lower` (its mask pixel farthest from its base) and the base of `upper` (its
-  mask pixel nearest that tip) lie at most `max_gap_px` apart;
-- the two pieces run on in one direction: the direction of `lower` at its tip and that of
-  `upper` at its base differ by at most `max_bend_deg`, and so does the gap's direction when
-  the gap is longer than `_STRAIGHT_GAP_PX`;
+- the end of `lower` at its tip (its mask pixel farthest from its base) and the mask pixel of
+  `upper` nearest that end lie at most `max_gap_px` apart;
+- the two pieces run on in one line: their directions at the gap differ by at most
+  `max_bend_deg` (when both have one), and the gap from one end's centre to the other's goes
+  forward along each direction and lies within one cane width of its axis;
 - what lies in the gap is hidden: at least `min_hidden_fraction` of the gap's pixels belong
-  to another instance's mask;
+  to another instance's mask or, with a depth image, lie within `hidden_depth_m` of the
+  pieces' depth (wood on the cane, such as a bud the segmentation missed);
 - with a depth image, the two ends lie at depths at most `max_depth_step_m` apart.
 
 Each connected cane takes at most one piece per round (the nearest), and joining repeats until
@@ -44,10 +52,16 @@ from prunebot.perception.settings import CaneJoiningSettings
 XY = tuple[float, float]
 
 _END_WINDOW_PX = 25.0
-"""Mask pixels this close to an end give the cane's direction there [px]."""
+"""Mask pixels this close to an end (at least) give the cane's direction there [px]."""
 
-_STRAIGHT_GAP_PX = 6.0
-"""A gap shorter than this has no direction of its own to check [px]."""
+_END_WINDOW_WIDTHS = 3.0
+"""... and at least this many cane widths: a thick cane's end is measured over its length."""
+
+_STUB_LENGTH_WIDTHS = 2.0
+"""A piece end shorter than this many of its widths (within the window) has no direction."""
+
+_MIN_WIDTH_PX = 2.0
+"""The smallest width [px] an end is measured with."""
 
 
 @dataclass(frozen=True)
@@ -84,7 +98,7 @@ def find_joins(
         for lower in lowers:
             if lower.id == upper.id or _is_ancestor(graph, upper.id, lower.id):
                 continue
-            if _box_distance(upper, tips[lower.id][0]) > settings.max_gap_px:
+            if _box_distance(upper, tips[lower.id]) > settings.max_gap_px:
                 continue
             gap = _gap(lower, upper, tips[lower.id], graph, settings, depth_m)
             if gap is not None:
@@ -144,69 +158,116 @@ def _is_ancestor(graph: PlantGraph, item_id: int, of_id: int) -> bool:
 def _gap(
     lower: PlantItem,
     upper: PlantItem,
-    tip: tuple[XY, NDArray[np.float64]],
+    tip_xy: XY,
     graph: PlantGraph,
     settings: CaneJoiningSettings,
     depth_m: NDArray[np.floating] | None,
 ) -> float | None:
     """The gap [px] from the tip of `lower` to `upper`, None when they do not join."""
-    tip_xy, tip_dir = tip
-    base_xy = nearest_mask_pixel(upper.mask, tip_xy)
-    gap_vec = np.subtract(base_xy, tip_xy)
-    gap = float(np.hypot(*gap_vec))
-    if gap > settings.max_gap_px:
+    assert lower.base_xy is not None
+    tip = _end(lower.mask, tip_xy, lower.thickness_px, outward_from=lower.base_xy)
+    nearest = nearest_mask_pixel(upper.mask, tip.centre)
+    if math.dist(nearest, tip.centre) > settings.max_gap_px:
         return None
-    max_cos = math.cos(math.radians(settings.max_bend_deg))
-    upper_dir = _direction_at(upper.mask, base_xy, away_from=None, towards_mass=True)
-    if upper_dir is None or float(upper_dir @ tip_dir) < max_cos:
+    base = _end(upper.mask, nearest, upper.thickness_px, outward_from=None)
+    width = max(lower.thickness_px, upper.thickness_px, _MIN_WIDTH_PX)
+    if not _in_line(tip, base, width, settings.max_bend_deg):
         return None
-    if gap >= _STRAIGHT_GAP_PX and float(gap_vec @ tip_dir) / gap < max_cos:
+    ends = ((lower.mask, tip.centre), (upper.mask, base.centre))
+    depths = None if depth_m is None else _end_depths(depth_m, ends)
+    if depths is not None and abs(depths[0] - depths[1]) > settings.max_depth_step_m:
         return None
+    at_depth = None if depth_m is None or depths is None else (depth_m, float(np.mean(depths)))
     pieces = (lower.id, upper.id)
-    if _hidden_fraction(graph, tip_xy, base_xy, pieces) < settings.min_hidden_fraction:
+    hidden = _hidden_fraction(graph, tip.centre, base.centre, pieces, at_depth, settings)
+    if hidden < settings.min_hidden_fraction:
         return None
-    ends = ((lower.mask, tip_xy), (upper.mask, base_xy))
-    if depth_m is not None and not _depth_continues(depth_m, ends, settings):
-        return None
-    return gap
+    return math.dist(tip.centre, base.centre)
 
 
-def _tip(cane: PlantItem) -> tuple[XY, NDArray[np.float64]]:
-    """The cane's tip (mask pixel farthest from its base) and its unit direction there."""
+def _in_line(tip: _End, base: _End, width_px: float, max_bend_deg: float) -> bool:
+    """Whether the lower piece's `tip` and the upper piece's `base` run on in one line.
+
+    Their directions (those they have) differ by at most `max_bend_deg`, and the gap from the
+    tip's centre to the base's goes forward along each and lies within `width_px` of its axis.
+    """
+    into_upper = None if base.direction is None else -base.direction
+    directions = [d for d in (tip.direction, into_upper) if d is not None]
+    if not directions:
+        return False
+    max_cos = math.cos(math.radians(max_bend_deg))
+    if len(directions) == 2 and float(directions[0] @ directions[1]) < max_cos:
+        return False
+    gap = np.subtract(base.centre, tip.centre)
+    return all(
+        float(gap @ d) >= 0 and abs(float(d[0] * gap[1] - d[1] * gap[0])) <= width_px
+        for d in directions
+    )
+
+
+@dataclass(frozen=True)
+class _End:
+    """One end of a piece: the centre of its end cap, and its direction past that end.
+
+    `direction` (unit, pointing out of the piece across the end) is None for a stub: a piece
+    that, within the window, is less than `_STUB_LENGTH_WIDTHS` times as long as it is wide has
+    no direction of its own (the stretch of cane between the cordon and a first bud).
+    """
+
+    centre: XY
+    direction: NDArray[np.float64] | None
+
+
+def _end(mask: CroppedMask, anchor: XY, width_px: float, *, outward_from: XY | None) -> _End:
+    """The end of `mask` at its pixel `anchor`, measured over a window of a few cane widths.
+
+    The window holds the mask pixels within `_END_WINDOW_PX`, or `_END_WINDOW_WIDTHS` widths,
+    of `anchor`; their principal axis is the piece's direction, oriented from `outward_from`
+    towards `anchor` (a tip: from the base), else from the window's centre towards `anchor`.
+    The end cap is the pixels within half a width of the farthest one along that axis.
+    """
+    xs, ys = mask_pixels_xy(mask)
+    radius = max(_END_WINDOW_PX, _END_WINDOW_WIDTHS * width_px)
+    near = (xs - anchor[0]) ** 2 + (ys - anchor[1]) ** 2 <= radius**2
+    points = np.column_stack([xs[near], ys[near]]).astype(np.float64)
+    if len(points) < 3:
+        return _End(anchor, None)
+    centre = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
+    axis = np.asarray(vt[0], dtype=np.float64)
+    reference = np.subtract(anchor, centre if outward_from is None else outward_from)
+    if float(axis @ reference) < 0:
+        axis = -axis
+    along = (points - centre) @ axis
+    across = (points - centre) @ np.array([-axis[1], axis[0]])
+    cap = points[along >= along.max() - max(width_px / 2.0, _MIN_WIDTH_PX)]
+    cap_x, cap_y = cap.mean(axis=0)
+    elongated = np.ptp(along) >= _STUB_LENGTH_WIDTHS * np.ptp(across)
+    return _End((float(cap_x), float(cap_y)), axis if elongated else None)
+
+
+def _tip(cane: PlantItem) -> XY:
+    """The cane's tip: its mask pixel farthest from its base."""
     assert cane.base_xy is not None
     xs, ys = mask_pixels_xy(cane.mask)
     far = int(np.argmax((xs - cane.base_xy[0]) ** 2 + (ys - cane.base_xy[1]) ** 2))
-    tip = (float(xs[far]), float(ys[far]))
-    direction = _direction_at(cane.mask, tip, away_from=cane.base_xy, towards_mass=False)
-    if direction is None:
-        direction = np.subtract(tip, cane.base_xy) / max(math.dist(tip, cane.base_xy), 1e-9)
-    return tip, np.asarray(direction, dtype=np.float64)
+    return (float(xs[far]), float(ys[far]))
 
 
-def _direction_at(
-    mask: CroppedMask, end: XY, *, away_from: XY | None, towards_mass: bool
-) -> NDArray[np.float64] | None:
-    """The principal direction of the mask pixels near `end`, as a unit vector.
+def _hidden_fraction(
+    graph: PlantGraph,
+    a: XY,
+    b: XY,
+    pieces: tuple[int, int],
+    at_depth: tuple[NDArray[np.floating], float] | None,
+    settings: CaneJoiningSettings,
+) -> float:
+    """The share of the pixels strictly between `a` and `b` that are hidden.
 
-    Oriented away from `away_from` (a tip, pointing on past the tip), or from `end` into the
-    mask (`towards_mass`: the way the cane runs on from its base). None with too few pixels.
+    A pixel is hidden when another instance's mask covers it, or (`at_depth`: the depth image
+    and the pieces' depth [m]) when its depth lies within `hidden_depth_m` of the pieces': wood
+    on the cane itself, such as a bud the segmentation missed.
     """
-    xs, ys = mask_pixels_xy(mask)
-    near = (xs - end[0]) ** 2 + (ys - end[1]) ** 2 <= _END_WINDOW_PX**2
-    if np.count_nonzero(near) < 3:
-        return None
-    points = np.column_stack([xs[near], ys[near]])
-    centre = points.mean(axis=0)
-    _, _, vt = np.linalg.svd(points - centre, full_matrices=False)
-    axis = vt[0]
-    reference = centre - np.asarray(end) if towards_mass else np.subtract(end, away_from or end)
-    if float(axis @ reference) < 0:
-        axis = -axis
-    return np.asarray(axis, dtype=np.float64)
-
-
-def _hidden_fraction(graph: PlantGraph, a: XY, b: XY, pieces: tuple[int, int]) -> float:
-    """The share of the pixels strictly between `a` and `b` that another instance covers."""
     steps = max(math.ceil(math.dist(a, b)), 1)
     inner = [
         (round(a[0] + (b[0] - a[0]) * t), round(a[1] + (b[1] - a[1]) * t))
@@ -215,8 +276,28 @@ def _hidden_fraction(graph: PlantGraph, a: XY, b: XY, pieces: tuple[int, int]) -
     if not inner:
         return 1.0
     others = [item.mask for item in graph.items if item.id not in pieces]
-    covered = sum(1 for x, y in inner if any(_covers(mask, x, y) for mask in others))
+    covered = sum(
+        1
+        for x, y in inner
+        if any(_covers(mask, x, y) for mask in others) or _at_depth(at_depth, x, y, settings)
+    )
     return covered / len(inner)
+
+
+def _at_depth(
+    at_depth: tuple[NDArray[np.floating], float] | None,
+    x: int,
+    y: int,
+    settings: CaneJoiningSettings,
+) -> bool:
+    """Whether pixel (x, y) has a depth within `hidden_depth_m` of the pieces' depth."""
+    if at_depth is None:
+        return False
+    depth_m, pieces_m = at_depth
+    if not (0 <= y < depth_m.shape[0] and 0 <= x < depth_m.shape[1]):
+        return False
+    value = float(depth_m[y, x])
+    return math.isfinite(value) and value > 0 and abs(value - pieces_m) <= settings.hidden_depth_m
 
 
 def _covers(mask: CroppedMask, x: int, y: int) -> bool:
@@ -224,20 +305,14 @@ def _covers(mask: CroppedMask, x: int, y: int) -> bool:
     return 0 <= r < mask.height and 0 <= c < mask.width and bool(mask.array[r, c])
 
 
-def _depth_continues(
-    depth_m: NDArray[np.floating],
-    ends: tuple[tuple[CroppedMask, XY], tuple[CroppedMask, XY]],
-    settings: CaneJoiningSettings,
-) -> bool:
-    """Whether the two pieces' depths near their ends agree (either unknown: assumed so)."""
+def _end_depths(
+    depth_m: NDArray[np.floating], ends: tuple[tuple[CroppedMask, XY], tuple[CroppedMask, XY]]
+) -> tuple[float, float] | None:
+    """The median depths [m] of the two pieces near their ends, None when either is unknown."""
     (mask_a, a), (mask_b, b) = ends
-    da, db = (
-        median_depth_near(depth_m, mask_a, a, _END_WINDOW_PX),
-        median_depth_near(depth_m, mask_b, b, _END_WINDOW_PX),
-    )
-    if da is None or db is None:
-        return True
-    return abs(da - db) <= settings.max_depth_step_m
+    da = median_depth_near(depth_m, mask_a, a, _END_WINDOW_PX)
+    db = median_depth_near(depth_m, mask_b, b, _END_WINDOW_PX)
+    return None if da is None or db is None else (da, db)
 
 
 def _merged(lower: Instance, upper: Instance) -> Instance:

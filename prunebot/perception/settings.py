@@ -124,8 +124,10 @@ class CaneJoiningSettings(Settings):
         enabled: join split canes before the pruning policy counts their nodes.
         max_gap_px: largest gap between the tip of the lower piece and the upper piece [px].
         max_bend_deg: largest angle between the two pieces' directions at the gap [deg].
-        min_hidden_fraction: share of the gap's pixels another instance must cover.
+        min_hidden_fraction: share of the gap's pixels that must be hidden: covered by another
+            instance or, with depth, at the pieces' depth.
         max_depth_step_m: largest depth difference between the two ends, with depth [m].
+        hidden_depth_m: a gap pixel this near the pieces' depth is wood on the cane [m].
         max_rounds: rounds of joining (a cane split into k pieces needs k - 1).
 
     """
@@ -135,6 +137,7 @@ class CaneJoiningSettings(Settings):
     max_bend_deg: float = Field(30.0, ge=0.0, le=90.0)
     min_hidden_fraction: float = Field(0.6, ge=0.0, le=1.0)
     max_depth_step_m: float = Field(0.03, ge=0.0, le=10.0)
+    hidden_depth_m: float = Field(0.01, ge=0.0, le=1.0)
     max_rounds: int = Field(4, ge=1, le=100)
 
 

@@ -39,6 +39,8 @@ depth_attachment:    # with a depth image, canes growing downwards attached to t
 node_depth:          # with a depth image, a node goes only to a cane at its depth
   enabled: true
   tolerance_m: 0.006 # [m] largest depth difference between a node and its cane
+  by: axis           # among those: the cane whose axis passes nearest the node (overlap: most pixels in its box)
+  axis_window_radii: 3.0  # a cane's axis near a node: its pixels within this many node radii
 
 cane_joining:        # canes an occluder splits into pieces, joined again
   enabled: true

@@ -1,27 +1,39 @@
-"""Each node's cane, checked against depth: a node belongs to a cane at its own depth.
+"""Each node's cane, checked against depth: a node belongs to a cane at its own depth, on its axis.
 
 The paper gives a node to the cane with the most pixels inside the node's box. Where canes
 cross or a spur's canes grow side by side, that is often a cane passing in front of the node
 (it occludes part of the node, so it fills much of the box) or one behind it. With a depth
 image the choice is made among the canes at the node's depth: a node is a swelling of its
-cane, so the two surfaces lie within a few millimetres of each other.
+cane, so the two surfaces lie within a few millimetres of each other. Among those, a pixel
+count still favours the spur's other cane: the node is thicker than its own cane and its mask
+covers it, so only slivers of the own cane show in the box, while a sibling growing 1-2 cm
+beside it fills a strip. A node sits on its own cane's axis, so by default (`by: axis`) the
+node goes to the cane whose centre line passes nearest the node's centre.
 
 For each node, with `depth_m` the capture's depth [m] (NaN or <= 0: no depth):
 - the node's depth is the median of the valid depths under its mask;
 - each cane with pixels inside the node's box has the median of the valid depths of those
   pixels; the cane is at the node's depth when the two differ by at most `tolerance_m`;
-- the node goes to the cane at its depth with the most pixels in the box (ties: lower id), or
-  to none when every cane in the box lies in front of or behind it. A cane whose pixels in the
-  box have no valid depth, like a node without any, is judged by the overlap alone.
+- `by: axis`: the node goes to the cane at its depth whose local axis passes nearest the
+  node's centre (the centroid of its mask): the principal axis of the cane's mask pixels within
+  `axis_window_radii` (3) node radii of that centre, the radius sqrt(area / pi) of the node's
+  mask; a cane with fewer than 3 pixels there has no axis and comes after those that have one.
+  Ties go to the most pixels in the box, then the lower id;
+- `by: overlap`: the node goes to the cane at its depth with the most pixels in the box (ties:
+  lower id);
+- either way, to none when every cane in the box lies in front of or behind it. A cane whose
+  pixels in the box have no valid depth, like a node without any, is judged by the rest alone.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numpy.typing import NDArray
 
 from prunebot.perception.instance_checks import PreparedInstances
-from prunebot.perception.mask_geometry import median_valid_depth
+from prunebot.perception.mask_geometry import mask_pixels_xy, median_valid_depth
 from prunebot.perception.segmentation import Instance
 from prunebot.perception.settings import NodeDepthSettings
 
@@ -38,15 +50,31 @@ def depth_checked_node_parents(
     for node in prepared.nodes:
         box = node.bbox_pixels(width, height)
         node_depth = _median_depth(depth_m, node)
-        best_id, best_count = None, 0
+        ranked: list[tuple[float, int, int]] = []
         for cane in prepared.canes:
             count, cane_depth = _in_box(depth_m, cane, box)
-            if count <= best_count:
+            if count == 0 or not _at_depth(cane_depth, node_depth, settings):
                 continue
-            if _at_depth(cane_depth, node_depth, settings):
-                best_id, best_count = cane.id, count
-        parents[node.id] = best_id
+            offset = _axis_offset_px(cane, node, settings) if settings.by == "axis" else 0.0
+            ranked.append((offset, -count, cane.id))
+        parents[node.id] = min(ranked)[2] if ranked else None
     return parents
+
+
+def _axis_offset_px(cane: Instance, node: Instance, settings: NodeDepthSettings) -> float:
+    """How far the cane's local axis passes from the node's centre [px] (inf: no axis there)."""
+    nx, ny = mask_pixels_xy(node.mask)
+    centre = np.array([nx.mean(), ny.mean()])
+    window = settings.axis_window_radii * math.sqrt(len(nx) / math.pi)
+    xs, ys = mask_pixels_xy(cane.mask)
+    near = (xs - centre[0]) ** 2 + (ys - centre[1]) ** 2 <= window**2
+    if np.count_nonzero(near) < 3:
+        return math.inf
+    points = np.column_stack([xs[near], ys[near]])
+    mean = points.mean(axis=0)
+    _, _, vt = np.linalg.svd(points - mean, full_matrices=False)
+    normal = np.array([-vt[0][1], vt[0][0]])
+    return abs(float((centre - mean) @ normal))
 
 
 def _at_depth(cane_m: float | None, node_m: float | None, settings: NodeDepthSettings) -> bool:

@@ -78,18 +78,25 @@ class NodeDepthSettings(Settings):
     """Which canes may carry a node, by depth (`perception.node_depth`).
 
     Used when perception is given the capture's depth image: a node goes only to a cane in its
-    box whose median depth there lies within `tolerance_m` of the node's median depth.
+    box whose median depth there lies within `tolerance_m` of the node's median depth, and among
+    those to the one whose axis passes nearest the node's centre (`by: axis`) or with the most
+    pixels in the box (`by: overlap`, the paper's count).
 
     Attributes:
         enabled: check node parents against depth when a depth image is given.
         tolerance_m: largest depth difference between a node and its cane [m]. On simulated
             vines with exact depth, 99 % of nodes lie within 4.4 mm of their own cane, while
             more than half of the other canes in their boxes lie further than 8 mm.
+        by: how the node's cane is chosen among those at its depth: `axis` or `overlap`.
+        axis_window_radii: a cane's axis near a node is fitted to its pixels within this many
+            node radii of the node's centre.
 
     """
 
     enabled: bool = True
     tolerance_m: float = Field(0.006, ge=0.0, le=0.5)
+    by: Literal["axis", "overlap"] = "axis"
+    axis_window_radii: float = Field(3.0, gt=0.0, le=20.0)
 
 
 class DepthAttachmentSettings(Settings):

@@ -10,8 +10,18 @@ from prunebot.perception.issues import IssueCode
 from prunebot.perception.perceive import perceive
 from prunebot.perception.plant_graph import PlantGraph, build_plant_graph
 from prunebot.perception.plant_graph_literal import build_plant_graph_literal
+from prunebot.perception.segmentation import CroppedMask, Segmentation
 from prunebot.perception.settings import PerceptionSettings
-from tests.perception.builders import CROSSING_CANE, NODE, OWN_CANE, crossing_plant
+from tests.perception.builders import (
+    CORDON,
+    CROSSING_CANE,
+    NODE,
+    OWN_CANE,
+    crossing_plant,
+    inst,
+    rect,
+    scene,
+)
 
 
 def parent_of(graph: PlantGraph, item_id: int) -> int | None:
@@ -51,12 +61,44 @@ def test_the_tolerance_decides_which_canes_are_at_the_nodes_depth():
     assert parent_of(build_plant_graph(segmentation, loose, depth_m=depth), NODE) == OWN_CANE
 
 
-def test_without_valid_depth_the_overlap_rule_decides():
+def test_without_valid_depth_the_axis_or_the_overlap_decides():
     segmentation, depth = crossing_plant()
+    overlap = PerceptionSettings.model_validate({"node_depth": {"by": "overlap"}})
     holes = np.full_like(depth, np.nan)
-    assert parent_of(build_plant_graph(segmentation, depth_m=holes), NODE) == CROSSING_CANE
+    # The node's centre lies on its own cane's axis; the crossing cane fills more of its box.
+    assert parent_of(build_plant_graph(segmentation, depth_m=holes), NODE) == OWN_CANE
+    assert parent_of(build_plant_graph(segmentation, overlap, depth_m=holes), NODE) == CROSSING_CANE
     depth[96:100, 46:62] = 0.0  # the node has no valid depth
-    assert parent_of(build_plant_graph(segmentation, depth_m=depth), NODE) == CROSSING_CANE
+    assert parent_of(build_plant_graph(segmentation, overlap, depth_m=depth), NODE) == CROSSING_CANE
+
+
+def _spur_siblings() -> tuple[Segmentation, np.ndarray]:
+    """Two canes side by side at one depth; node 12 swells on the left one (cols 50-55).
+
+    The node's mask (cols 44-61, rows 96-103) covers its own cane but for the top two rows,
+    while the right cane (cols 58-63) shows 32 pixels in the node's box against 12.
+    """
+    own = np.ones((120, 6), dtype=bool)
+    own[98 - 40 : 104 - 40] = False
+    segmentation = scene(
+        inst(0, "cordon", CORDON),
+        inst(OWN_CANE, "cane", CroppedMask(50, 40, own)),
+        inst(CROSSING_CANE, "cane", rect(58, 40, 64, 160)),
+        inst(NODE, "node", rect(44, 96, 62, 104)),
+    )
+    depth = np.full((200, 200), 2.0)
+    depth[40:160, 50:64] = 0.50
+    depth[96:104, 44:62] = 0.497
+    return segmentation, depth
+
+
+def test_a_node_goes_to_the_cane_whose_axis_it_sits_on_not_the_sibling_beside_it():
+    segmentation, depth = _spur_siblings()
+    overlap = PerceptionSettings.model_validate({"node_depth": {"by": "overlap"}})
+    assert parent_of(build_plant_graph(segmentation, depth_m=depth), NODE) == OWN_CANE
+    assert parent_of(build_plant_graph(segmentation, overlap, depth_m=depth), NODE) == CROSSING_CANE
+    literal = build_plant_graph_literal(segmentation, depth_m=depth)
+    assert parent_of(literal, NODE) == OWN_CANE
 
 
 def test_disabled_check_ignores_the_depth_image():

@@ -78,7 +78,7 @@ class CaneJoin:
             IssueCode.CANE_JOINED,
             self.lower_id,
             f"cane {self.upper_id} joined to cane {self.lower_id}: it continues it across "
-            f"{self.gap_px:.0f} px hidden by another instance",
+            f"{self.gap_px:.0f} px hidden by another instance or by wood at its depth",
         )
 
 

@@ -125,7 +125,7 @@ class CaneJoiningSettings(Settings):
 
     The rule is `cane_joining`'s: a piece that is unconnected or grows from another cane
     continues a connected cane when its base lies near that cane's tip, in line with it, and
-    what lies between them is hidden by another instance.
+    what lies between them is hidden: by another instance, or (with depth) wood at their depth.
 
     Attributes:
         enabled: join split canes before the pruning policy counts their nodes.

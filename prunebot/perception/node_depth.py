@@ -50,24 +50,42 @@ def depth_checked_node_parents(
     for node in prepared.nodes:
         box = node.bbox_pixels(width, height)
         node_depth = _median_depth(depth_m, node)
+        centre, window = _node_centre(node, settings)
         ranked: list[tuple[float, int, int]] = []
         for cane in prepared.canes:
             count, cane_depth = _in_box(depth_m, cane, box)
             if count == 0 or not _at_depth(cane_depth, node_depth, settings):
                 continue
-            offset = _axis_offset_px(cane, node, settings) if settings.by == "axis" else 0.0
+            offset = _axis_offset_px(cane, centre, window) if settings.by == "axis" else 0.0
             ranked.append((offset, -count, cane.id))
         parents[node.id] = min(ranked)[2] if ranked else None
     return parents
 
 
-def _axis_offset_px(cane: Instance, node: Instance, settings: NodeDepthSettings) -> float:
-    """How far the cane's local axis passes from the node's centre [px] (inf: no axis there)."""
-    nx, ny = mask_pixels_xy(node.mask)
-    centre = np.array([nx.mean(), ny.mean()])
-    window = settings.axis_window_radii * math.sqrt(len(nx) / math.pi)
-    xs, ys = mask_pixels_xy(cane.mask)
-    near = (xs - centre[0]) ** 2 + (ys - centre[1]) ** 2 <= window**2
+def _node_centre(node: Instance, settings: NodeDepthSettings) -> tuple[np.ndarray, float]:
+    """The node mask's centroid (x, y) [px] and the radius of the window around it [px]."""
+    xs, ys = mask_pixels_xy(node.mask)
+    radius_px = math.sqrt(len(xs) / math.pi)
+    return np.array([xs.mean(), ys.mean()]), settings.axis_window_radii * radius_px
+
+
+def _axis_offset_px(cane: Instance, centre: np.ndarray, window_px: float) -> float:
+    """How far the cane's local axis passes from `centre` [px] (inf: no axis there).
+
+    The axis is the principal axis of the cane's mask pixels within `window_px` of `centre`.
+    """
+    m = cane.mask
+    x0, y0 = (
+        max(m.x0, math.floor(centre[0] - window_px)),
+        max(m.y0, math.floor(centre[1] - window_px)),
+    )
+    x1 = min(m.x1, math.ceil(centre[0] + window_px) + 1)
+    y1 = min(m.y1, math.ceil(centre[1] + window_px) + 1)
+    if x1 <= x0 or y1 <= y0:
+        return math.inf
+    rows, cols = np.nonzero(m.array[y0 - m.y0 : y1 - m.y0, x0 - m.x0 : x1 - m.x0])
+    xs, ys = cols + float(x0), rows + float(y0)
+    near = (xs - centre[0]) ** 2 + (ys - centre[1]) ** 2 <= window_px**2
     if np.count_nonzero(near) < 3:
         return math.inf
     points = np.column_stack([xs[near], ys[near]])

@@ -75,10 +75,8 @@ def _axis_offset_px(cane: Instance, centre: np.ndarray, window_px: float) -> flo
     The axis is the principal axis of the cane's mask pixels within `window_px` of `centre`.
     """
     m = cane.mask
-    x0, y0 = (
-        max(m.x0, math.floor(centre[0] - window_px)),
-        max(m.y0, math.floor(centre[1] - window_px)),
-    )
+    x0 = max(m.x0, math.floor(centre[0] - window_px))
+    y0 = max(m.y0, math.floor(centre[1] - window_px))
     x1 = min(m.x1, math.ceil(centre[0] + window_px) + 1)
     y1 = min(m.y1, math.ceil(centre[1] + window_px) + 1)
     if x1 <= x0 or y1 <= y0:

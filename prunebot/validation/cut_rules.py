@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from prunebot.geometry import arc_length_at
 from prunebot.sim.cut_regions import CaneCutRule, ValidStretch, cane_cut_rules, true_cut_regions
 from prunebot.sim.vine_model import arc_lengths
 from prunebot.validation.scene_input import ReferenceCut, ValidationScene
@@ -81,11 +82,4 @@ def _stretch(
 
 def _project(points_base: np.ndarray, p_base: np.ndarray) -> float:
     """Arc length [m] along the polyline of the point nearest `p_base`."""
-    a, b = points_base[:-1], points_base[1:]
-    ab = b - a
-    lengths = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-18)
-    u = np.clip(np.einsum("ij,ij->i", p_base - a, ab) / lengths, 0.0, 1.0)
-    distances = np.linalg.norm(a + u[:, None] * ab - p_base, axis=1)
-    k = int(np.argmin(distances))
-    s = arc_lengths(points_base)
-    return float(s[k] + u[k] * (s[k + 1] - s[k]))
+    return arc_length_at(points_base, arc_lengths(points_base), p_base)[0]

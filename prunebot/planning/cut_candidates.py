@@ -65,6 +65,13 @@ _MAX_CHUNK = 512
 _STRETCH_STEP_M = 0.002
 """Spacing [m] of the points along another target's valid interval tested against the throat."""
 
+IK_BUDGET_STOP = "IK budget"
+"""`SearchReport.stopped` when `max_ik_poses` samples were solved without enough candidates."""
+SAMPLE_BUDGET_STOP = "sample budget"
+"""`SearchReport.stopped` when `max_samples_checked` samples were checked without enough."""
+BUDGET_STOPS = (IK_BUDGET_STOP, SAMPLE_BUDGET_STOP)
+"""The stops on a budget: a target without candidates then was not searched through."""
+
 _BLOCKED_AT_THE_CUT = ("shear collision at the cut", "something else between the jaws")
 """Rejections whose obstacle the search names (`SearchReport.blocked_by`)."""
 
@@ -297,9 +304,9 @@ class CandidateGenerator:
         if len(search.candidates) >= s.max_candidates:
             return "enough candidates"
         if search.ik_samples >= s.max_ik_poses:
-            return "IK budget"
+            return IK_BUDGET_STOP
         if search.tried >= s.max_samples_checked:
-            return "sample budget"
+            return SAMPLE_BUDGET_STOP
         return ""
 
     def _shear_free(

@@ -82,7 +82,7 @@ class CandidateSettings(Settings):
     branches: int = Field(default=2, ge=1, description="IK branches per sample.")
     max_candidates: int = Field(default=4, ge=1, description="Candidates kept per cut.")
     max_ik_poses: int = Field(
-        default=8, ge=1, description="Samples the shear fits at that IK is run on, per cut."
+        default=32, ge=1, description="Samples the shear fits at that IK is run on, per cut."
     )
     ik_time_budget_s: TimeBudgetS = Field(default=0.01, description="Per sample's IK [s].")
     max_samples_checked: int = Field(

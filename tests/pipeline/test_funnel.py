@@ -296,3 +296,16 @@ def test_reasons_lose_their_figures() -> None:
     assert _skipped_stage(dominated) == ("no candidate", "dominated")
     transit = _Skipped("no transit to the pre-cut pose: RRTConnect found no path in 0.50 s", None)
     assert _skipped_stage(transit) == ("gate", "no transit to the pre-cut pose")
+
+
+def test_a_search_stopped_on_its_budget_says_so() -> None:
+    rejections = {"shear collision at the cut": 9, "arm collision at the cut": 4}
+    searched = _Skipped(
+        "no valid candidate", {"rejections": rejections, "stopped": "all samples tried"}
+    )
+    assert _skipped_stage(searched) == ("no candidate", "shear collision at the cut")
+    stopped = _Skipped("no valid candidate", {"rejections": rejections, "stopped": "IK budget"})
+    assert _skipped_stage(stopped) == (
+        "no candidate",
+        "shear collision at the cut, IK budget spent",
+    )

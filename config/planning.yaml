@@ -142,6 +142,11 @@ planning:
       ambiguity_m: 0.01          # [m] a second cane at most this farther: the node is on neither
       same_node_m: 0.02          # [m] closer along the cane: the same node (internodes are 5-12 cm)
       min_views: 2               # views that must see a node the capture missed
+    cuts:                        # their cuts on canes the capture did not see (prunebot/localisation/view_cuts.py)
+      enabled: false             # seeds 0-9: degraded 92 -> 94 done but wrong 4 -> 9, perfect 115 -> 115
+                                 #   and wrong 1 -> 3 (contact with the vine: those canes stand in clutter)
+      tolerance_m: 0.015         # [m] beyond the two radii: a view's cut this near a capture cane is on it
+      same_cut_m: 0.03           # [m] two views' cuts this close are the same cut
   scan:                          # further eye-in-hand views at each station (prunebot/planning/scan_views.py)
     views:                       # camera moves in the capture image's plane [m], in the order taken
       - {name: left, right_m: -0.15, up_m: 0.0}

@@ -50,6 +50,7 @@ from prunebot.localisation.perceived_vine import (
 from prunebot.perception.categories import CLASS_COLOURS_RGB, Category, item_colour_rgb
 from prunebot.perception.issues import Issue, IssueCode
 from prunebot.perception.plant_graph import EdgeKind, PlantEdge, PlantGraph, PlantItem
+from prunebot.perception.pruning_points import PruningPoint
 from prunebot.perception.segmentation import CroppedMask
 from prunebot.settings import Settings
 
@@ -88,12 +89,16 @@ class NodeFusionSettings(Settings):
 
 @dataclass(frozen=True, eq=False)
 class ViewGraph:
-    """A further view, perceived: its plant graph with the depth and camera it was seen with."""
+    """A further view, perceived: its plant graph with the depth and camera it was seen with.
+
+    `points`: the pruning points its own policy found on `graph` (for `view_cuts`).
+    """
 
     name: str
     graph: PlantGraph
     depth_m: DepthImage
     camera: CameraModel
+    points: tuple[PruningPoint, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -2,9 +2,10 @@
 
 An `Observation` is what a capture holds (the colour image's path, the depth image [m], the
 camera and the instance segmentation); `observe_cuts` runs `perceive` and `localise` on it.
-Further views of the same vine (scan views) are perceived too, and the nodes they see that the
+Further views of the same vine (scan views) are perceived too: the nodes they see that the
 capture missed join the capture's plant graph before the policy chooses the cuts
-(`prunebot.localisation.node_fusion`).
+(`prunebot.localisation.node_fusion`), and, when asked, their own cuts on canes the capture did
+not see at all are localised with their own depth and camera (`prunebot.localisation.view_cuts`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ from prunebot.localisation.node_fusion import (
     ViewGraph,
     fuse_view_nodes,
 )
-from prunebot.localisation.perceived_vine import PerceivedVineSettings
+from prunebot.localisation.perceived_vine import PerceivedVineSettings, perceive_vine
+from prunebot.localisation.view_cuts import ViewCut, ViewCutSettings, view_cuts
 from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.coco import load_coco
 from prunebot.perception.perceive import PerceptionResult, perceive, reselect
@@ -98,6 +100,7 @@ class ObservedCuts:
         stage_times: seconds per stage (perception, views, node fusion, localisation).
         views: the further views, perceived (in the order given).
         fused_nodes: the nodes the capture missed that further views saw.
+        view_cuts: the further views' cuts on canes the capture did not see.
 
     """
 
@@ -106,6 +109,7 @@ class ObservedCuts:
     stage_times: dict[str, float]
     views: tuple[ViewGraph, ...] = ()
     fused_nodes: tuple[FusedNode, ...] = ()
+    view_cuts: tuple[ViewCut, ...] = ()
 
 
 def observe_cuts(
@@ -117,12 +121,14 @@ def observe_cuts(
     views: Sequence[tuple[str, Observation]] = (),
     node_fusion: NodeFusionSettings | None = None,
     centre_lines: PerceivedVineSettings | None = None,
+    cuts_from_views: ViewCutSettings | None = None,
 ) -> ObservedCuts:
     """Perceive the pruning points of `observation` and localise them in the base frame.
 
     Each of `views` (name, observation) is perceived as well; with `node_fusion` enabled (the
     default) the nodes they see that the capture missed join the capture's graph first, its
-    canes traced with `centre_lines`.
+    canes traced with `centre_lines`. With `cuts_from_views` enabled (off by default) their cuts
+    on canes the capture did not see are localised too (`view_cuts`).
     """
     started = time.perf_counter()
     perceived = perceive(observation.segmentation, perception, depth_m=observation.depth_m)
@@ -151,19 +157,26 @@ def observe_cuts(
     )
     progress("localisation", 1, 1)
     times["localisation"] = time.perf_counter() - middle
-    return ObservedCuts(perceived, localised, times, seen, fused)
+    from_views: tuple[ViewCut, ...] = ()
+    cuts_from_views = cuts_from_views or ViewCutSettings()
+    if seen and cuts_from_views.enabled:
+        begun = time.perf_counter()
+        traced = perceive_vine(
+            perceived.graph, observation.depth_m, observation.camera, centre_lines
+        )
+        lines = [(line.points_base, line.radius_m) for line in traced.lines]
+        from_views = view_cuts(lines, seen, localisation, cuts_from_views)
+        times["view cuts"] = time.perf_counter() - begun
+    return ObservedCuts(perceived, localised, times, seen, fused, from_views)
 
 
 def perceive_views(
     views: Sequence[tuple[str, Observation]], perception: PerceptionSettings | None = None
 ) -> tuple[ViewGraph, ...]:
-    """Each further view's plant graph (perceived with its own depth), with its camera."""
-    return tuple(
-        ViewGraph(
-            name,
-            perceive(view.segmentation, perception, depth_m=view.depth_m).graph,
-            view.depth_m,
-            view.camera,
-        )
-        for name, view in views
-    )
+    """Each further view's plant graph and pruning points (perceived with its own depth)."""
+    seen = []
+    for name, view in views:
+        perceived = perceive(view.segmentation, perception, depth_m=view.depth_m)
+        points = tuple(perceived.selection.points)
+        seen.append(ViewGraph(name, perceived.graph, view.depth_m, view.camera, points))
+    return tuple(seen)

@@ -35,6 +35,7 @@ from pydantic import Field
 
 from prunebot.geometry import distance_to_polyline
 from prunebot.localisation.node_fusion import NodeFusionSettings
+from prunebot.localisation.view_cuts import ViewCutSettings
 from prunebot.settings import Settings
 
 
@@ -42,6 +43,7 @@ class ViewFusionSettings(Settings):
     """How the scan views' canes join the capture's (`planning.view_fusion`).
 
     `nodes`: how their nodes join the capture's canes for the count (`node_fusion`).
+    `cuts`: whether their cuts on canes the capture did not see are planned (`view_cuts`).
     """
 
     step_m: float = Field(0.005, gt=0.0, description="[m] centre-line resampling step")
@@ -49,6 +51,7 @@ class ViewFusionSettings(Settings):
         0.015, ge=0.0, description="[m] beyond the two radii: a sample this near is the same wood"
     )
     nodes: NodeFusionSettings = NodeFusionSettings()
+    cuts: ViewCutSettings = ViewCutSettings()
 
 
 @dataclass(frozen=True)

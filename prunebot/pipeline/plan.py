@@ -45,7 +45,8 @@ from prunebot.localisation.localise import Localisation
 from prunebot.localisation.observation import Observation, ObservedCuts, observe_cuts
 from prunebot.localisation.occupancy import build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
-from prunebot.localisation.view_fusion import ViewCanes, fuse_descriptions
+from prunebot.localisation.view_cuts import on_obstacle_canes
+from prunebot.localisation.view_fusion import ViewCanes, ViewFusionSettings, fuse_descriptions
 from prunebot.perception.settings import PerceptionSettings
 from prunebot.planning.occupancy_obstacles import occupancy_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
@@ -308,6 +309,25 @@ def _release_view_pieces_at_start(
     ]
 
 
+def _view_targets(
+    observed: ObservedCuts, description: dict[str, Any] | None, fusion: ViewFusionSettings
+) -> list[CutTarget]:
+    """The further views' cuts, on the obstacle canes they lie on when obstacles were built."""
+    if description is None:
+        return [cut.target for cut in observed.view_cuts]
+    canes = description["vine"]["canes"]
+    return on_obstacle_canes(observed.view_cuts, canes, fusion.cuts.tolerance_m)
+
+
+def _view_cut_notes(observed: ObservedCuts) -> list[str]:
+    """plan.json's line on the cuts further views added (none: no line)."""
+    if not observed.view_cuts:
+        return []
+    parts = ", ".join(f"{cut.target.id} ({', '.join(cut.seen_by)})" for cut in observed.view_cuts)
+    count = _count(len(observed.view_cuts), "cut")
+    return [f"{count} on canes the capture did not see, from further views: {parts}"]
+
+
 def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
     if not added:
         return []
@@ -482,7 +502,7 @@ def _perceived_inputs(
     if source not in (*OBSTACLE_SOURCES, "vine file"):
         raise NotFoundError("obstacle source", source, OBSTACLE_SOURCES, where="--obstacles")
     fusion = request.settings.view_fusion
-    views_used = fusion.nodes.enabled or source == "perceived"
+    views_used = fusion.nodes.enabled or fusion.cuts.enabled or source == "perceived"
     views = load_views(request, scene) if views_used else ()
     for v in request.views or ():
         view = ViewFolder(Path(v))
@@ -495,6 +515,7 @@ def _perceived_inputs(
         views=views,
         node_fusion=fusion.nodes,
         centre_lines=request.settings.perceived_vine,
+        cuts_from_views=fusion.cuts,
     )
     description = None
     view_notes = _node_notes(observed)
@@ -520,9 +541,9 @@ def _perceived_inputs(
             obstacles, description, robot, request.settings, q_start
         )
         view_notes += released
-    notes = view_notes + notes
+    notes = view_notes + _view_cut_notes(observed) + notes
     return PlanInputs(
-        targets=list(observed.localisation.targets),
+        targets=list(observed.localisation.targets) + _view_targets(observed, description, fusion),
         obstacles=obstacles,
         robot=robot,
         files=files,
@@ -686,8 +707,10 @@ def _write_observed(inputs: PlanInputs, out: Path) -> dict[str, Path]:
     for path in paths.values():
         if path.resolve() in protected:
             raise InvalidInputError(f"{path} is an input file: choose another output folder")
-    save_targets(localised.targets, paths["targets"])
-    write_json(paths["localisation"], localised.to_dict(), indent=1)
+    save_targets(inputs.targets, paths["targets"])
+    record = localised.to_dict()
+    record["view_cuts"] = [cut.to_dict() for cut in inputs.observed.view_cuts]
+    write_json(paths["localisation"], record, indent=1)
     if inputs.obstacle_description is not None:
         write_json(paths["obstacles"], inputs.obstacle_description, indent=1)
     return paths

@@ -170,3 +170,36 @@ def _kept_node_of(graph: PlantGraph, pixel: tuple[float, float] | None) -> int:
         if _near(point.xy, pixel) and low.kind.value == "node":
             return low.item_id
     raise AssertionError("the first target does not lie above a node")
+
+
+def test_a_cane_the_capture_missed_is_cut_from_the_views(
+    scene_with_views: Path, tmp_path: Path
+) -> None:
+    """The capture's segmentation loses a cut cane and its nodes; a scan view's cut takes over."""
+    full = _inputs(scene_with_views, views=())
+    cut = full.targets[0]
+    graph = perceive(load_coco(scene_with_views / "instances.json")).graph
+    cane = graph.item(int(cut.cane_id))
+    gone = {cane.id, *cane.children_ids}
+    instances = json.loads((scene_with_views / "instances.json").read_text())
+    instances["annotations"] = [a for a in instances["annotations"] if int(a["id"]) not in gone]
+    blind = tmp_path / "blind"
+    shutil.copytree(scene_with_views, blind)
+    (blind / "instances.json").write_text(json.dumps(instances))
+
+    def near_cut(inputs: PlanInputs) -> list[str]:
+        return [
+            t.id for t in inputs.targets if np.linalg.norm(t.p_base_cut - cut.p_base_cut) < 0.02
+        ]
+
+    assert near_cut(_inputs(blind, views=())) == []
+    assert near_cut(_inputs(blind)) == []  # off by default
+    on = PlanningSettings.model_validate({"view_fusion": {"cuts": {"enabled": True}}})
+    fused = _inputs(blind, on)
+    (found,) = near_cut(fused)
+    assert found.startswith(("left/pp", "up/pp"))
+    target = next(t for t in fused.targets if t.id == found)
+    ids = [c["id"] for c in fused.obstacle_description["vine"]["canes"]]
+    assert target.cane_id in ids and target.cane_id.startswith(("left/", "up/"))
+    (note,) = [n for n in fused.notes if "the capture did not see" in n]
+    assert found in note

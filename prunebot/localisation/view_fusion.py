@@ -10,7 +10,10 @@ lines to the capture's obstacle description:
   exception zone of a cut still exempts its own cane);
 - each centre line of a further view is resampled every `step_m` (5 mm); a sample is
   *explained* when it lies within the two radii plus `tolerance_m` (15 mm) of a centre line
-  already kept (the capture's, or one added from an earlier view): the same wood seen twice;
+  already kept (what the capture saw, or one added from an earlier view): the same wood seen
+  twice. The capture's guesses (a cane continued straight beyond the image border, a base
+  piece) explain nothing: a view that sees that wood adds it where it really is, beside the
+  guess, which stays;
 - each run of unexplained samples, with one explained sample either side where there is one so
   the added piece meets the wood it continues, is added as a cane `<view>/<id>.<k>` with the
   view's radius.
@@ -77,10 +80,22 @@ class FusedDescription:
 
 
 def fuse_descriptions(
-    capture: dict[str, Any], views: Sequence[ViewCanes], settings: ViewFusionSettings
+    capture: dict[str, Any],
+    views: Sequence[ViewCanes],
+    settings: ViewFusionSettings,
+    *,
+    observed: Sequence[tuple[np.ndarray, float]] | None = None,
 ) -> FusedDescription:
-    """`capture` (an obstacle description) with the wood only the `views` saw (module docstring)."""
-    kept = [_line(c) for c in capture["vine"]["canes"]]
+    """`capture` (an obstacle description) with the wood only the `views` saw (module docstring).
+
+    `observed`: the stretches of the capture's lines it saw (points (K, 3) [m], radius [m]), when
+    some of its lines are guessed (continued beyond the image border, base pieces): only those
+    explain a view's samples. None: every line of `capture` does.
+    """
+    if observed is None:
+        kept = [_line(c) for c in capture["vine"]["canes"]]
+    else:
+        kept = [(np.asarray(p, dtype=float).reshape(-1, 3), float(r)) for p, r in observed]
     added_canes: list[dict[str, Any]] = []
     added: dict[str, list[str]] = {}
     for view in views:

@@ -210,7 +210,12 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
         source.observation.camera,
         settings.perceived_vine,
     )
-    fused = fuse_descriptions(vine.description(), _view_canes(source), settings.view_fusion)
+    seen = [
+        (line.points_base[np.isfinite(line.pixels[:, 0])], line.radius_m) for line in vine.lines
+    ]
+    fused = fuse_descriptions(
+        vine.description(), _view_canes(source), settings.view_fusion, observed=seen
+    )
     description, notes = fused.description, _fusion_notes(fused.added)
     obstacles = obstacles_from_description(
         description,

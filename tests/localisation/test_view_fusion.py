@@ -89,3 +89,22 @@ def test_resampling_keeps_the_vertices_and_bounds_the_step() -> None:
     assert any(np.allclose(p, line[1]) for p in out)
     assert np.max(np.linalg.norm(np.diff(out, axis=0), axis=1)) <= 0.005 + 1e-12
     assert len(resample(line[:1], 0.005)) == 1
+
+
+def test_a_view_places_the_wood_the_capture_only_guessed() -> None:
+    # The capture saw the cane up to z = 0.45 m and continued it straight beyond the image border
+    # (a guess, 18 mm off the curving cane up there); a view sees where the cane really is.
+    seen = np.linspace([0.6, 0.0, 0.3], [0.6, 0.0, 0.45], 4)
+    guess = np.linspace([0.6, 0.0, 0.5], [0.6, 0.0, 0.7], 5)
+    capture = _capture({"id": "4", "radius": 0.004, "points": np.vstack([seen, guess]).tolist()})
+    real = _cane("12", [0.6, 0.0, 0.46], [0.6, 0.018, 0.7], radius=0.004)
+    everything = fuse_descriptions(capture, [ViewCanes("right", [real])], SETTINGS)
+    assert everything.added == {"right": []}  # the guess explains the view's cane
+    fused = fuse_descriptions(
+        capture, [ViewCanes("right", [real])], SETTINGS, observed=[(seen, 0.004)]
+    )
+    assert fused.added == {"right": ["right/12.0"]}
+    # The guess stays (the capture's cane keeps its id and its points) beside the view's piece.
+    assert fused.description["vine"]["canes"][0] == capture["vine"]["canes"][0]
+    z = np.asarray(fused.description["vine"]["canes"][-1]["points"])[:, 2]
+    assert z[-1] == pytest.approx(0.7)

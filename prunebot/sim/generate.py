@@ -158,7 +158,7 @@ def segmentation_from_labels(
     pixels = pixels[order]
     labels = flat[pixels]
     ids, starts = np.unique(labels, return_index=True)
-    ends = np.append(starts[1:], labels.size)
+    ends = np.append(starts[1:], labels.size)[: len(starts)]  # no vine in view: no instance
     instances = []
     for instance_id, start, end in zip(ids.tolist(), starts, ends, strict=True):
         if end - start < min_area_px:

@@ -7,7 +7,7 @@ import numpy as np
 import pybullet as p
 
 from prunebot.perception.categories import Category
-from prunebot.sim.generate import SimCapture
+from prunebot.sim.generate import SimCapture, segmentation_from_labels
 from prunebot.sim.meshes import TriMesh
 from prunebot.sim.vine_model import arc_lengths
 
@@ -163,3 +163,9 @@ def test_points_between_canes_are_free_and_inside_a_cane_collide(capture: SimCap
     assert world.collides(p_base, radius_m=clearance[best] / 2.0) == []
     # The same probe grown past the clearance touches the vine.
     assert world.collides(p_base, radius_m=clearance[best] * 1.2 + 0.002) != []
+
+
+def test_a_view_that_sees_no_vine_has_no_instances(capture: SimCapture) -> None:
+    labels = np.zeros((6, 8), dtype=np.int64)
+    segmentation = segmentation_from_labels(labels, capture.vine, min_area_px=1)
+    assert segmentation.instances == () and segmentation.image_size_wh == (8, 6)

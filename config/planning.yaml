@@ -23,8 +23,8 @@ planning:
     azimuth_cost_deg: 90.0       # [deg] a sample this far from the requested approach costs 1
     branches: 2                  # IK branches per sample
     max_candidates: 4            # candidates kept per cut (the search stops there)
-    max_ik_poses: 32             # samples per cut that IK is run on (the shear fits there; 8 stopped
-                                 #   2 of 144 oracle cuts on 10 seeds before a pose was found)
+    max_ik_poses: 32             # samples per cut that IK is run on (the shear fits there; seeds 0-9,
+                                 #   oracle row: 126 done with 8, 128 with 32, planning time the same)
     ik_time_budget_s: 0.01       # [s] IK branch search per sample
     max_samples_checked: 4000    # samples given a verdict per cut before its search stops
     random_seed: 0

@@ -11,9 +11,10 @@ lines to the capture's obstacle description:
 - each centre line of a further view is resampled every `step_m` (5 mm); a sample is
   *explained* when it lies within the two radii plus `tolerance_m` (15 mm) of a centre line
   already kept (what the capture saw, or one added from an earlier view): the same wood seen
-  twice. The capture's guesses (a cane continued straight beyond the image border, a base
-  piece) explain nothing: a view that sees that wood adds it where it really is, beside the
-  guess, which stays;
+  twice. What was guessed (a cane continued straight beyond the image border, a base piece)
+  never explains what a view saw: a view that sees that wood adds it where it really is,
+  beside the guess, which stays; a view's own guess is added only where no line, seen or
+  guessed, explains it;
 - each run of unexplained samples, with one explained sample either side where there is one so
   the added piece meets the wood it continues, is added as a cane `<view>/<id>.<k>` with the
   view's radius.
@@ -38,6 +39,7 @@ from pydantic import Field
 
 from prunebot.geometry import distance_to_polyline
 from prunebot.localisation.node_fusion import NodeFusionSettings
+from prunebot.localisation.perceived_vine import PerceivedVine
 from prunebot.localisation.view_cuts import ViewCutSettings
 from prunebot.settings import Settings
 
@@ -59,10 +61,45 @@ class ViewFusionSettings(Settings):
 
 @dataclass(frozen=True)
 class ViewCanes:
-    """The obstacle description's canes (`vine.canes` entries) one view perceived."""
+    """The obstacle description's canes (`vine.canes` entries) one view perceived.
+
+    An entry with `"guess": True` is a stretch the view did not see (`view_canes`).
+    """
 
     view: str
     canes: Sequence[dict[str, Any]]
+
+
+def view_canes(view: str, vine: PerceivedVine) -> ViewCanes:
+    """A view's perceived vine as entries, what it saw apart from what it guessed.
+
+    A line's points with a pixel are seen (id: the item's); each stretch continued beyond the
+    image border (with the seen point it starts from) is a guess (`<item>-beyond<k>`), and so is
+    each base piece (`<cane>-base`).
+    """
+    entries: list[dict[str, Any]] = []
+    for line in vine.lines:
+        seen = np.isfinite(line.pixels[:, 0])
+        entries.append(_entry(str(line.item_id), line.radius_m, line.points_base[seen]))
+        index = np.flatnonzero(seen)
+        if index.size == 0:
+            continue
+        first, last = int(index[0]), int(index[-1])
+        beyond = [line.points_base[: first + 1], line.points_base[last:]]
+        for k, points in enumerate(p for p in beyond if len(p) >= 2):
+            entries.append(_entry(f"{line.item_id}-beyond{k}", line.radius_m, points, guess=True))
+    for base in vine.bases:
+        entries.append(_entry(f"{base.cane_id}-base", base.radius_m, base.points_base, guess=True))
+    return ViewCanes(view, entries)
+
+
+def _entry(
+    name: str, radius_m: float, points: np.ndarray, *, guess: bool = False
+) -> dict[str, Any]:
+    entry: dict[str, Any] = {"id": name, "radius": float(radius_m), "points": points.tolist()}
+    if guess:
+        entry["guess"] = True
+    return entry
 
 
 @dataclass(frozen=True)
@@ -90,18 +127,23 @@ def fuse_descriptions(
 
     `observed`: the stretches of the capture's lines it saw (points (K, 3) [m], radius [m]), when
     some of its lines are guessed (continued beyond the image border, base pieces): only those
-    explain a view's samples. None: every line of `capture` does.
+    (and what earlier views saw) explain what a view saw; a view's own guesses (`"guess": True`
+    entries) are explained by any line. None: every line of `capture` is seen.
     """
+    every = [_line(c) for c in capture["vine"]["canes"]]
     if observed is None:
-        kept = [_line(c) for c in capture["vine"]["canes"]]
+        seen, guessed = every, []
     else:
-        kept = [(np.asarray(p, dtype=float).reshape(-1, 3), float(r)) for p, r in observed]
+        seen = [(np.asarray(p, dtype=float).reshape(-1, 3), float(r)) for p, r in observed]
+        guessed = every
     added_canes: list[dict[str, Any]] = []
     added: dict[str, list[str]] = {}
     for view in views:
         added[view.view] = []
         for cane in view.canes:
-            for k, points in enumerate(_unexplained_runs(cane, kept, settings)):
+            guess = bool(cane.get("guess", False))
+            explaining = seen + guessed if guess else seen
+            for k, points in enumerate(_unexplained_runs(cane, explaining, settings)):
                 entry = {
                     "id": f"{view.view}/{cane['id']}.{k}",
                     "radius": float(cane["radius"]),
@@ -109,7 +151,7 @@ def fuse_descriptions(
                 }
                 added_canes.append(entry)
                 added[view.view].append(entry["id"])
-                kept.append((points, float(cane["radius"])))
+                (guessed if guess else seen).append((points, float(cane["radius"])))
     vine = dict(capture["vine"])
     vine["canes"] = list(capture["vine"]["canes"]) + added_canes
     return FusedDescription({**capture, "vine": vine}, added)

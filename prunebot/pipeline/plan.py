@@ -46,7 +46,12 @@ from prunebot.localisation.observation import Observation, ObservedCuts, observe
 from prunebot.localisation.occupancy import build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
 from prunebot.localisation.view_cuts import on_obstacle_canes
-from prunebot.localisation.view_fusion import ViewCanes, ViewFusionSettings, fuse_descriptions
+from prunebot.localisation.view_fusion import (
+    ViewCanes,
+    ViewFusionSettings,
+    fuse_descriptions,
+    view_canes,
+)
 from prunebot.perception.settings import PerceptionSettings
 from prunebot.planning.occupancy_obstacles import occupancy_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
@@ -231,11 +236,10 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
 def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
     """The canes each further view perceives (its plant graph, then `perceive_vine`)."""
     settings = source.request.settings.perceived_vine
-    found = []
-    for view in source.observed.views:
-        seen = perceive_vine(view.graph, view.depth_m, view.camera, settings)
-        found.append(ViewCanes(view.name, seen.description()["vine"]["canes"]))
-    return found
+    return [
+        view_canes(view.name, perceive_vine(view.graph, view.depth_m, view.camera, settings))
+        for view in source.observed.views
+    ]
 
 
 def _node_notes(observed: ObservedCuts) -> list[str]:

@@ -7,12 +7,15 @@ from typing import Any
 import numpy as np
 import pytest
 
+from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine
 from prunebot.localisation.view_fusion import (
     ViewCanes,
     ViewFusionSettings,
     fuse_descriptions,
     resample,
+    view_canes,
 )
+from prunebot.perception.categories import Category
 
 SETTINGS = ViewFusionSettings()
 
@@ -108,3 +111,18 @@ def test_a_view_places_the_wood_the_capture_only_guessed() -> None:
     assert fused.description["vine"]["canes"][0] == capture["vine"]["canes"][0]
     z = np.asarray(fused.description["vine"]["canes"][-1]["points"])[:, 2]
     assert z[-1] == pytest.approx(0.7)
+
+
+def test_a_view_s_own_guess_is_explained_by_the_capture_s_guess() -> None:
+    # Both the capture and the view saw the cane up to z = 0.45 m and continued it straight on.
+    points = np.linspace([0.6, 0.0, 0.3], [0.6, 0.0, 0.7], 9)
+    pixels = np.array([[100.0, 10.0 * k] for k in range(4)] + [[np.nan, np.nan]] * 5)
+    line = CentreLine(7, Category.CANE, points, 0.004, pixels)
+    view = view_canes("left", PerceivedVine((line,), {}))
+    assert [(c["id"], c.get("guess", False), len(c["points"])) for c in view.canes] == [
+        ("7", False, 4),
+        ("7-beyond0", True, 6),
+    ]
+    capture = _capture({"id": "4", "radius": 0.004, "points": points.tolist()})
+    fused = fuse_descriptions(capture, [view], SETTINGS, observed=[(points[:4], 0.004)])
+    assert fused.added == {"left": []}

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 
 from prunebot.formats.scene_folder import SimScene
 from prunebot.localisation.node_fusion import NodeFusionSettings, ViewGraph, fuse_view_nodes
@@ -16,29 +15,8 @@ from prunebot.perception.perceive import PerceptionResult, perceive
 from prunebot.perception.plant_graph import PlantGraph
 from prunebot.perception.pruning_policy import CaneReason
 from prunebot.perception.segmentation import Segmentation
-from prunebot.robot.model import Robot
 from prunebot.sim.vine_model import VineModel
-from tests.sim.conftest import write_scene_with_views
-
-
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory: pytest.TempPathFactory, ur5: Robot) -> SimScene:
-    out = tmp_path_factory.mktemp("scene")
-    return SimScene.load(
-        write_scene_with_views(out, ur5, seed=3, size_px=(640, 360), left_rad=0.12)
-    )
-
-
-def _capture(scene: SimScene) -> Observation:
-    return Observation.load(
-        rgb=scene.rgb, depth=scene.depth, camera=scene.camera, segmentation=scene.segmentation
-    )
-
-
-def _view(folder: object) -> Observation:
-    return Observation.load(
-        rgb=folder.rgb, depth=folder.depth, camera=folder.camera, segmentation=folder.segmentation
-    )
+from tests.localisation.conftest import observation_of
 
 
 def _without(segmentation: Segmentation, instance_id: int) -> Segmentation:
@@ -67,7 +45,7 @@ def _as_views(observation: Observation, *names: str) -> list[ViewGraph]:
 def test_a_node_the_capture_missed_comes_back_from_the_views_and_the_cut_with_it(
     scene: SimScene,
 ) -> None:
-    full = _capture(scene)
+    full = observation_of(scene)
     whole = perceive(full.segmentation, depth_m=full.depth_m)
     cane_id, node_id = _kept_node(whole)
     missed = dataclasses.replace(full, segmentation=_without(full.segmentation, node_id))
@@ -99,7 +77,7 @@ def test_a_node_the_capture_missed_comes_back_from_the_views_and_the_cut_with_it
 
 
 def test_a_node_seen_from_fewer_views_than_required_is_not_added(scene: SimScene) -> None:
-    full = _capture(scene)
+    full = observation_of(scene)
     whole = perceive(full.segmentation, depth_m=full.depth_m)
     _, node_id = _kept_node(whole)
     missed = dataclasses.replace(full, segmentation=_without(full.segmentation, node_id))
@@ -117,9 +95,9 @@ def test_a_node_seen_from_fewer_views_than_required_is_not_added(scene: SimScene
 
 
 def test_nodes_the_views_add_are_true_nodes_of_the_capture_s_canes(scene: SimScene) -> None:
-    capture = _capture(scene)
+    capture = observation_of(scene)
     graph = perceive(capture.segmentation, depth_m=capture.depth_m).graph
-    views = perceive_views([(v.name, _view(v)) for v in scene.views])
+    views = perceive_views([(v.name, observation_of(v)) for v in scene.views])
     fusion = fuse_view_nodes(
         graph, capture.depth_m, capture.camera, views, NodeFusionSettings(min_views=1)
     )
@@ -147,7 +125,7 @@ def _point_on(points: np.ndarray, arc_m: float) -> np.ndarray:
 
 
 def test_a_cane_the_capture_does_not_trace_gets_no_nodes(scene: SimScene) -> None:
-    capture = _capture(scene)
+    capture = observation_of(scene)
     graph = perceive(capture.segmentation, depth_m=capture.depth_m).graph
     holes = np.full_like(capture.depth_m, np.nan)  # no depth: no centre lines at all
     views = _as_views(capture, "a", "b")
@@ -156,7 +134,7 @@ def test_a_cane_the_capture_does_not_trace_gets_no_nodes(scene: SimScene) -> Non
 
 
 def test_canes_and_reasons_are_unchanged_when_nothing_is_missed(scene: SimScene) -> None:
-    capture = _capture(scene)
+    capture = observation_of(scene)
     observed = observe_cuts(capture, views=[("a", capture), ("b", capture)])
     alone = observe_cuts(capture)
     assert not observed.fused_nodes

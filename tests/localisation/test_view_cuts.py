@@ -6,31 +6,15 @@ import dataclasses
 
 import numpy as np
 import pinocchio as pin
-import pytest
 
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget
 from prunebot.localisation.observation import Observation, observe_cuts
 from prunebot.localisation.view_cuts import ViewCut, ViewCutSettings, on_obstacle_canes
 from prunebot.perception.perceive import perceive
-from prunebot.robot.model import Robot
-from tests.sim.conftest import write_scene_with_views
+from tests.localisation.conftest import observation_of
 
 _ON = ViewCutSettings(enabled=True)
-
-
-@pytest.fixture(scope="module")
-def scene(tmp_path_factory: pytest.TempPathFactory, ur5: Robot) -> SimScene:
-    out = tmp_path_factory.mktemp("scene")
-    return SimScene.load(
-        write_scene_with_views(out, ur5, seed=3, size_px=(640, 360), left_rad=0.12)
-    )
-
-
-def _observation(folder: object) -> Observation:
-    return Observation.load(
-        rgb=folder.rgb, depth=folder.depth, camera=folder.camera, segmentation=folder.segmentation
-    )
 
 
 def _capture_without_cane(capture: Observation) -> tuple[Observation, CutTarget]:
@@ -51,8 +35,8 @@ def _capture_without_cane(capture: Observation) -> tuple[Observation, CutTarget]
 
 
 def test_a_cane_the_capture_missed_is_cut_from_the_view_that_saw_it(scene: SimScene) -> None:
-    capture = _observation(scene)
-    views = [(v.name, _observation(v)) for v in scene.views]
+    capture = observation_of(scene)
+    views = [(v.name, observation_of(v)) for v in scene.views]
     blind, missed = _capture_without_cane(capture)
     observed = observe_cuts(blind, views=views, cuts_from_views=_ON)
     near = [
@@ -70,14 +54,14 @@ def test_a_cane_the_capture_missed_is_cut_from_the_view_that_saw_it(scene: SimSc
 
 
 def test_no_view_cut_where_the_capture_saw_the_cane(scene: SimScene) -> None:
-    capture = _observation(scene)
+    capture = observation_of(scene)
     # The capture itself as two views: every cut of theirs lies on the capture's own canes.
     observed = observe_cuts(capture, views=[("a", capture), ("b", capture)], cuts_from_views=_ON)
     assert observed.localisation.targets and observed.view_cuts == ()
 
 
 def test_two_views_that_see_one_cut_give_it_once(scene: SimScene) -> None:
-    capture = _observation(scene)
+    capture = observation_of(scene)
     blind, missed = _capture_without_cane(capture)
     observed = observe_cuts(blind, views=[("a", capture), ("b", capture)], cuts_from_views=_ON)
     near = [

@@ -144,12 +144,18 @@ class PerceivedVine:
 
     def description(self) -> dict[str, Any]:
         """The obstacle description (`prunebot.formats.obstacles`, version 1)."""
-        canes = [_entry(str(line.item_id), line.radius_m, line.points_base) for line in self.lines]
-        canes += [_entry(f"{b.cane_id}-base", b.radius_m, b.points_base) for b in self.bases]
+        canes = [
+            obstacle_entry(str(line.item_id), line.radius_m, line.points_base)
+            for line in self.lines
+        ]
+        canes += [
+            obstacle_entry(f"{b.cane_id}-base", b.radius_m, b.points_base) for b in self.bases
+        ]
         return {"version": OBSTACLES_VERSION, "vine": {"canes": canes}}
 
 
-def _entry(name: str, radius_m: float, points: np.ndarray) -> dict[str, Any]:
+def obstacle_entry(name: str, radius_m: float, points: np.ndarray) -> dict[str, Any]:
+    """One `vine.canes` entry of an obstacle description: id, radius [m], points (K, 3) [m]."""
     return {"id": name, "radius": radius_m, "points": [[float(v) for v in p] for p in points]}
 
 

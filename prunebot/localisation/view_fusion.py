@@ -39,7 +39,7 @@ from pydantic import Field
 
 from prunebot.geometry import distance_to_polyline
 from prunebot.localisation.node_fusion import NodeFusionSettings
-from prunebot.localisation.perceived_vine import PerceivedVine
+from prunebot.localisation.perceived_vine import PerceivedVine, obstacle_entry
 from prunebot.localisation.view_cuts import ViewCutSettings
 from prunebot.settings import Settings
 
@@ -96,10 +96,8 @@ def view_canes(view: str, vine: PerceivedVine) -> ViewCanes:
 def _entry(
     name: str, radius_m: float, points: np.ndarray, *, guess: bool = False
 ) -> dict[str, Any]:
-    entry: dict[str, Any] = {"id": name, "radius": float(radius_m), "points": points.tolist()}
-    if guess:
-        entry["guess"] = True
-    return entry
+    entry = obstacle_entry(name, radius_m, points)
+    return {**entry, "guess": True} if guess else entry
 
 
 @dataclass(frozen=True)

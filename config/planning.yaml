@@ -136,6 +136,7 @@ planning:
   view_fusion:                   # scan views' canes join the perceived obstacles (prunebot/localisation/view_fusion.py)
     step_m: 0.005                # [m] their centre lines resampled this finely
     tolerance_m: 0.015           # [m] beyond the two radii: a sample this near a kept line is the same wood
+    guess_clearance_m: 0.01      # [m] beyond its radius: a view's guessed stretch an image saw this empty is dropped
     nodes:                       # their nodes join the capture's count (prunebot/localisation/node_fusion.py)
       enabled: true
       tolerance_m: 0.012         # [m] beyond the cane's radius: a view's node this near its centre line is on it
@@ -148,9 +149,18 @@ planning:
       tolerance_m: 0.015         # [m] beyond the two radii: a view's cut this near a capture cane is on it
       same_cut_m: 0.03           # [m] two views' cuts this close are the same cut
   scan:                          # further eye-in-hand views at each station (prunebot/planning/scan_views.py)
-    views:                       # camera moves in the capture image's plane [m], in the order taken
+    views:                       # camera moves in the capture image's plane [m], then turns [deg], in the order taken
       - {name: left, right_m: -0.15, up_m: 0.0}
       - {name: up, right_m: 0.0, up_m: 0.15}
       - {name: right, right_m: 0.15, up_m: 0.0}
+      # turned about the camera's centre: the space beside the image, around it in a ring
+      - {name: pan-right, pan_deg: 55.0}
+      - {name: pan-right-up, pan_deg: 55.0, tilt_deg: 30.0}
+      - {name: tilt-up, tilt_deg: 35.0}
+      - {name: pan-left-up, pan_deg: -55.0, tilt_deg: 30.0}
+      - {name: pan-left, pan_deg: -55.0}
+      - {name: pan-left-down, pan_deg: -55.0, tilt_deg: -30.0}
+      - {name: tilt-down, tilt_deg: -35.0}
+      - {name: pan-right-down, pan_deg: 55.0, tilt_deg: -30.0}
     aim_distance_m: 0.45         # [m] every view looks at this point of the capture's optical axis
     position_tolerance_m: 0.002  # [m] a view's camera pose reached within this

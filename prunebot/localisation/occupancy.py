@@ -313,7 +313,9 @@ def build_occupancy(
     occupied = np.zeros(shape, dtype=bool)
     for depth_m, camera in views:
         check_depth_fits(depth_m, camera, source="occupancy depth")
-        free |= _seen_free(depth_m, camera, envelope, centres, settings.voxel_m, settings)
+        free |= _seen_free(
+            depth_m, camera, envelope.T_base_envelope, centres, settings.voxel_m, settings
+        )
         _mark_surface(occupied, empty, depth_m, camera, settings.pixel_stride)
     state = np.where(free, VoxelState.FREE, VoxelState.UNKNOWN).astype(np.uint8).reshape(shape)
     state[occupied] = VoxelState.OCCUPIED
@@ -342,24 +344,46 @@ def refined_blocked(
     centres = occupancy.envelope.lo + (sub + 0.5) * side_m
     free = np.zeros(len(sub), dtype=bool)
     for depth_m, camera in occupancy.views:
-        free |= _seen_free(depth_m, camera, occupancy.envelope, centres, side_m, occupancy.settings)
+        T = occupancy.envelope.T_base_envelope
+        free |= _seen_free(depth_m, camera, T, centres, side_m, occupancy.settings)
     return sub[~free], rows[~free]
+
+
+def cubes_seen_free(
+    views: Sequence[tuple[DepthImage, CameraModel]],
+    centres_base: np.ndarray,
+    side_m: float,
+    settings: OccupancySettings | None = None,
+) -> np.ndarray:
+    """Which cubes some view sees free, by `build_occupancy`'s test (no map, no envelope).
+
+    The cubes: centres (N, 3) in the base frame, axis-aligned there, side `side_m` [m]. A cube
+    is seen free when every ray of a view through it ends beyond it, so it holds no surface that
+    view saw.
+    """
+    settings = settings or OccupancySettings()
+    centres = np.asarray(centres_base, dtype=float).reshape(-1, 3)
+    free = np.zeros(len(centres), dtype=bool)
+    for depth_m, camera in views:
+        check_depth_fits(depth_m, camera, source="free-space depth")
+        free |= _seen_free(depth_m, camera, np.eye(4), centres, side_m, settings)
+    return free
 
 
 def _seen_free(
     depth_m: DepthImage,
     camera: CameraModel,
-    envelope: Envelope,
-    centres_envelope: np.ndarray,
+    T_base_frame: np.ndarray,
+    centres_frame: np.ndarray,
     voxel_m: float,
     settings: OccupancySettings,
 ) -> np.ndarray:
-    """Which voxels (centres in the envelope frame (N, 3), side `voxel_m`) the view sees free."""
-    T_camera_envelope = camera.T_camera_base @ envelope.T_base_envelope
+    """Which voxels the view sees free: centres (N, 3) in a frame, axis-aligned, side `voxel_m`."""
+    T_camera_envelope = camera.T_camera_base @ T_base_frame
     R, t = T_camera_envelope[:3, :3], T_camera_envelope[:3, 3]
-    free = np.zeros(len(centres_envelope), dtype=bool)
+    free = np.zeros(len(centres_frame), dtype=bool)
     # A voxel's projection holds its centre's: a centre off the image is a voxel not seen whole.
-    centres = centres_envelope @ R.T + t
+    centres = centres_frame @ R.T + t
     ahead = centres[:, 2] > _NEAREST_Z_M
     rows = np.flatnonzero(ahead)
     on_image = camera.in_image(camera.project_camera(centres[rows]))

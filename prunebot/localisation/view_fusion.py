@@ -14,7 +14,11 @@ lines to the capture's obstacle description:
   twice. What was guessed (a cane continued straight beyond the image border, a base piece)
   never explains what a view saw: a view that sees that wood adds it where it really is,
   beside the guess, which stays; a view's own guess is added only where no line, seen or
-  guessed, explains it;
+  guessed, explains it, and where no image (the capture or a view) saw empty the cube of side
+  twice its radius plus `guess_clearance_m` (10 mm) about it
+  (`prunebot.localisation.occupancy.cubes_seen_free`): a view turned away from the capture
+  continues a cane straight beyond its border, right beside the capture's cuts, through space
+  the capture saw empty;
 - each run of unexplained samples, with one explained sample either side where there is one so
   the added piece meets the wood it continues, is added as a cane `<view>/<id>.<k>` with the
   view's radius.
@@ -30,15 +34,18 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from pydantic import Field
 
+from prunebot.camera import CameraModel
 from prunebot.geometry import distance_to_polyline
+from prunebot.localisation.depth_image import DepthImage
 from prunebot.localisation.node_fusion import NodeFusionSettings
+from prunebot.localisation.occupancy import OccupancySettings, cubes_seen_free
 from prunebot.localisation.perceived_vine import PerceivedVine, obstacle_entry
 from prunebot.localisation.view_cuts import ViewCutSettings
 from prunebot.settings import Settings
@@ -54,6 +61,9 @@ class ViewFusionSettings(Settings):
     step_m: float = Field(0.005, gt=0.0, description="[m] centre-line resampling step")
     tolerance_m: float = Field(
         0.015, ge=0.0, description="[m] beyond the two radii: a sample this near is the same wood"
+    )
+    guess_clearance_m: float = Field(
+        0.01, ge=0.0, description="[m] beyond its radius: a view's guess seen empty this far off"
     )
     nodes: NodeFusionSettings = NodeFusionSettings()
     cuts: ViewCutSettings = ViewCutSettings()
@@ -120,6 +130,8 @@ def fuse_descriptions(
     settings: ViewFusionSettings,
     *,
     observed: Sequence[tuple[np.ndarray, float]] | None = None,
+    images: Sequence[tuple[DepthImage, CameraModel]] = (),
+    free_space: OccupancySettings | None = None,
 ) -> FusedDescription:
     """`capture` (an obstacle description) with the wood only the `views` saw (module docstring).
 
@@ -127,6 +139,8 @@ def fuse_descriptions(
     some of its lines are guessed (continued beyond the image border, base pieces): only those
     (and what earlier views saw) explain what a view saw; a view's own guesses (`"guess": True`
     entries) are explained by any line. None: every line of `capture` is seen.
+    `images`: the depth images [m] with their cameras (the capture's and the views') whose empty
+    space removes a view's guesses, by the test of `free_space` (default OccupancySettings()).
     """
     every = [_line(c) for c in capture["vine"]["canes"]]
     if observed is None:
@@ -141,7 +155,13 @@ def fuse_descriptions(
         for cane in view.canes:
             guess = bool(cane.get("guess", False))
             explaining = seen + guessed if guess else seen
-            for k, points in enumerate(_unexplained_runs(cane, explaining, settings)):
+            side_m = 2.0 * (float(cane["radius"]) + settings.guess_clearance_m)
+
+            def seen_empty(points: np.ndarray, side_m: float = side_m) -> np.ndarray:
+                return cubes_seen_free(images, points, side_m, free_space)
+
+            empty = seen_empty if guess and images else None
+            for k, points in enumerate(_unexplained_runs(cane, explaining, settings, empty)):
                 entry = {
                     "id": f"{view.view}/{cane['id']}.{k}",
                     "radius": float(cane["radius"]),
@@ -160,14 +180,17 @@ def _line(cane: dict[str, Any]) -> tuple[np.ndarray, float]:
 
 
 def _unexplained_runs(
-    cane: dict[str, Any], kept: list[tuple[np.ndarray, float]], settings: ViewFusionSettings
+    cane: dict[str, Any],
+    kept: list[tuple[np.ndarray, float]],
+    settings: ViewFusionSettings,
+    seen_empty: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> list[np.ndarray]:
-    """The stretches of `cane` no kept line explains, each as points (K >= 2, 3)."""
+    """The stretches of `cane` no kept line explains and no image saw empty, as (K >= 2, 3)."""
     points = resample(np.asarray(cane["points"], dtype=float).reshape(-1, 3), settings.step_m)
     if len(points) < 2:
         return []
     radius = float(cane["radius"])
-    explained = np.zeros(len(points), dtype=bool)
+    explained = np.zeros(len(points), dtype=bool) if seen_empty is None else seen_empty(points)
     for line, line_radius in kept:
         if len(line) == 0:
             continue

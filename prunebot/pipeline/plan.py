@@ -218,8 +218,16 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
     seen = [
         (line.points_base[np.isfinite(line.pixels[:, 0])], line.radius_m) for line in vine.lines
     ]
+    images = [(source.observation.depth_m, source.observation.camera)] + [
+        (view.depth_m, view.camera) for view in source.observed.views
+    ]
     fused = fuse_descriptions(
-        vine.description(), _view_canes(source), settings.view_fusion, observed=seen
+        vine.description(),
+        _view_canes(source),
+        settings.view_fusion,
+        observed=seen,
+        images=images,
+        free_space=settings.occupancy,
     )
     description, notes = fused.description, _fusion_notes(fused.added)
     obstacles = obstacles_from_description(

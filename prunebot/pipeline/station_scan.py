@@ -5,8 +5,9 @@
 views of `planning.scan` from the capture configuration (`plan_station_scan`:
 `prunebot.planning.scan_views.plan_scan` against what is known then: the simulated row's
 trellis as a grower measures it once, `sim_row_description`, the ground, and the surface the
-capture's depth image saw, `depth_surface_obstacles`, 1 cm cells), renders every view taken
-(`with_views`), and writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the
+capture's depth image saw, `depth_surface_obstacles`, 1 cm cells), renders each view as soon as
+it is reached (`with_views`), so that the moves after it are checked against its surface too,
+and writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the
 scan plan).
 A fixed camera cannot move: it takes no scan, and neither does a call with `scan` off or a
 `planning.scan` without views (then no scan.json is written).
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -26,7 +28,7 @@ from prunebot.formats.row_description import PostRow, RowDescription, RowExtent,
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
-from prunebot.planning.scan_views import ScanPlan, plan_scan
+from prunebot.planning.scan_views import PlannedView, ScanPlan, plan_scan
 from prunebot.planning.timing import Limits
 from prunebot.planning.trellis_obstacles import trellis_obstacles
 from prunebot.planning.vine_obstacles import VineObstacles, floor_piece
@@ -59,9 +61,18 @@ def simulate_station(
     capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, keep_world=True)
     try:
         if scanning:
+            taken = [capture]
+
+            def look(view: PlannedView) -> VineObstacles:
+                taken[0] = with_views(taken[0], sim, robot, [(view.name, view.q)])
+                seen = taken[0].views[-1]
+                return depth_surface_obstacles(
+                    seen.depth_m, seen.camera, name=f"{view.name} surface"
+                )
+
             seen = depth_surface_obstacles(capture.depth_m, capture.camera)
-            plan = plan_station_scan(robot, capture.q_capture, sim, planning, seen=seen)
-            capture = with_views(capture, sim, robot, [(v.name, v.q) for v in plan.views])
+            plan = plan_station_scan(robot, capture.q_capture, sim, planning, seen=seen, look=look)
+            capture = taken[0]
     finally:
         if capture.world is not None:
             capture.world.close()
@@ -79,11 +90,13 @@ def plan_station_scan(
     planning: PlanningSettings,
     *,
     seen: VineObstacles | None = None,
+    look: Callable[[PlannedView], VineObstacles] | None = None,
 ) -> ScanPlan:
     """The scan views of `planning.scan`, checked against what is known at the capture.
 
     That is the row's trellis, the ground and `seen` (the capture's depth surface,
-    `depth_surface_obstacles`).
+    `depth_surface_obstacles`). `look` takes a view once it is reached and returns what it saw
+    (its depth surface): the moves after it are checked against that too.
     """
     T_base_row = sim.scene.T_base_row.matrix()
     row = sim_row_description(sim.vine.trellis)
@@ -94,6 +107,14 @@ def plan_station_scan(
         obstacles = obstacles.merged(seen)
     c, timing = planning.collision, planning.timing
     checker = CollisionChecker.from_settings(robot, obstacles, c)
+    observe = None
+    if look is not None:
+        known = [obstacles]
+
+        def observe(view: PlannedView) -> CollisionChecker:
+            known[0] = known[0].merged(look(view))
+            return CollisionChecker.from_settings(robot, known[0], c)
+
     limits = Limits.of(
         robot.limits,
         velocity=timing.velocity_scale,
@@ -109,6 +130,7 @@ def plan_station_scan(
         dt=1.0 / timing.rate_for(robot.name),
         check_step_rad=math.radians(planning.transit.check_step_deg),
         ik_settings=planning.ik,
+        observe=observe,
     )
 
 

@@ -9,13 +9,19 @@ A view is given in the capture camera's optical frame (x right, y down, z forwar
 moves `right_m` to the right and `up_m` up in the image plane, stays at the capture's distance,
 and turns to look at the capture's aim point, `aim_distance_m` along the capture's optical axis
 (so every view sees the same stretch of vine from another side; image-up stays the capture's).
+It then turns about its own optical centre by `pan_deg` (about its image-down axis, positive
+looks right) and then `tilt_deg` (about its new image-right axis, positive looks up): a view
+turned so, with no move, sees the space beside the capture's image, where canes leaning out of
+the row towards the arm stand.
 
 `plan_scan` finds each view's configuration by inverse kinematics of the camera's parent frame
 (`QPInverseKinematics`, seeded at the capture configuration, closed-form first on UR arms), and
 checks it and the straight joint move from the configuration before it (else back through the
 capture configuration, the way that move came, and out again) against the checker's scene, what is
 known at the capture (`prunebot.pipeline.station_scan`: the row's trellis, the ground and the
-surface the capture's depth image saw), densely, at the given check step. A view that cannot be
+surface the capture's depth image saw), densely, at the given check step. With `observe`, each
+view is taken as soon as it is reached, and the moves after it are checked against what is known
+then (the surfaces of the capture and of every view taken so far). A view that cannot be
 reached, or whose configuration or move collides, is left out with its reason and the scan goes on
 from the last view taken. The scan starts and ends at the capture configuration (straight from the
 last view when that move is free, else back the way the scan came); each move is a jerk-limited
@@ -27,6 +33,8 @@ can be replayed and validated.
 from __future__ import annotations
 
 import itertools
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +56,12 @@ class ScanView(Settings):
     name: str = Field(min_length=1, pattern=r"^[A-Za-z0-9_-]+$", description="Folder-safe name.")
     right_m: float = Field(0.0, ge=-0.5, le=0.5, description="[m] to the right in the image")
     up_m: float = Field(0.0, ge=-0.5, le=0.5, description="[m] up in the image")
+    pan_deg: float = Field(
+        0.0, ge=-90.0, le=90.0, description="[deg] then turned about its centre, + looks right"
+    )
+    tilt_deg: float = Field(
+        0.0, ge=-90.0, le=90.0, description="[deg] then turned about its centre, + looks up"
+    )
 
 
 class ScanSettings(Settings):
@@ -135,7 +149,25 @@ def view_camera_pose(
     right, down, forward = T[:3, 0], T[:3, 1], T[:3, 2]
     aim = T[:3, 3] + aim_distance_m * forward
     eye = T[:3, 3] + view.right_m * right - view.up_m * down
-    return look_at(eye=eye, target=aim, up=-down)
+    T_view = look_at(eye=eye, target=aim, up=-down)
+    T_view[:3, :3] = T_view[:3, :3] @ _turn(view.pan_deg, view.tilt_deg)
+    return T_view
+
+
+def _turn(pan_deg: float, tilt_deg: float) -> np.ndarray:
+    """R_view_turned: pan about the optical frame's y (down), then tilt about the new x (right)."""
+    pan, tilt = math.radians(pan_deg), math.radians(tilt_deg)
+    about_down = np.array(
+        [[math.cos(pan), 0.0, math.sin(pan)], [0.0, 1.0, 0.0], [-math.sin(pan), 0.0, math.cos(pan)]]
+    )
+    about_right = np.array(
+        [
+            [1.0, 0.0, 0.0],
+            [0.0, math.cos(tilt), -math.sin(tilt)],
+            [0.0, math.sin(tilt), math.cos(tilt)],
+        ]
+    )
+    return about_down @ about_right
 
 
 def plan_scan(
@@ -148,11 +180,14 @@ def plan_scan(
     dt: float,
     check_step_rad: float,
     ik_settings: IKSettings | None = None,
+    observe: Callable[[PlannedView], CollisionChecker] | None = None,
 ) -> ScanPlan:
     """Reach, check and time the scan views of `settings` from `q_capture` (module docstring).
 
     `ik_settings`: the solver's settings (default: IKSettings()); the camera pose is asked for
-    exactly (no roll flip, no approach cone).
+    exactly (no roll flip, no approach cone). `observe`: takes a view once it is reached and
+    returns the checker the later moves (and the way back) are checked with, holding what is
+    known then; without it every move is checked with `checker`.
     """
     q_capture = np.asarray(q_capture, dtype=float)
     T_capture = np.asarray(robot.camera_pose(q_capture).homogeneous, dtype=float)
@@ -177,6 +212,8 @@ def plan_scan(
         move = sum(rest_to_rest(a, b, limits, dt=dt).duration for a, b in itertools.pairwise(route))
         taken.append(PlannedView(view.name, found, T_view, np.array(route), move))
         q_here = found
+        if observe is not None:
+            checker = observe(taken[-1])
     if not taken:
         return ScanPlan((), skipped)
     back = _way_back(checker, taken, q_capture, check_step_rad)

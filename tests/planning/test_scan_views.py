@@ -11,6 +11,7 @@ from prunebot.camera import CameraModel
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.scan_views import (
+    PlannedView,
     ScanPlan,
     ScanSettings,
     ScanView,
@@ -55,12 +56,34 @@ def test_a_view_moves_the_camera_in_the_image_plane_and_looks_at_the_aim_point()
     assert left_up[:3, 1] @ np.array([0.0, 0.0, 1.0]) < 0.0  # image-up stays up
 
 
+def test_a_turned_view_keeps_its_centre_and_pans_then_tilts() -> None:
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]  # looking along +x
+    T[:3, 3] = [0.2, 0.1, 0.3]
+    right = view_camera_pose(T, ScanView(name="r", pan_deg=90.0), 0.45)
+    assert np.allclose(right[:3, 3], T[:3, 3])
+    assert np.allclose(right[:3, 2], T[:3, 0])  # looks where the capture's image-right was
+    assert np.allclose(right[:3, 1], T[:3, 1])  # image-down unchanged by a pan
+    up = view_camera_pose(T, ScanView(name="u", tilt_deg=30.0), 0.45)
+    assert np.allclose(up[:3, 2], [math.cos(math.radians(30)), 0.0, math.sin(math.radians(30))])
+    right_up = view_camera_pose(T, ScanView(name="ru", pan_deg=55.0, tilt_deg=30.0), 0.45)
+    forward = right_up[:3, 2]
+    assert forward[2] == pytest.approx(math.sin(math.radians(30)))  # tilted up 30 deg
+    assert forward[1] < 0.0  # and turned to the capture's right (-y here)
+    assert right_up[:3, 0] @ np.array([0.0, 0.0, 1.0]) == pytest.approx(0.0, abs=1e-12)
+    assert np.allclose(right_up[:3, :3].T @ right_up[:3, :3], np.eye(3))
+
+
 def test_the_ur5_reaches_the_shipped_views_with_its_camera(
     ur5: Robot, q_capture: np.ndarray
 ) -> None:
-    views = [ScanView(name="left", right_m=-0.15), ScanView(name="up", up_m=0.15)]
+    views = [
+        ScanView(name="left", right_m=-0.15),
+        ScanView(name="up", up_m=0.15),
+        ScanView(name="pan-left-up", pan_deg=-55.0, tilt_deg=30.0),
+    ]
     scan = _scan(ur5, q_capture, ScanSettings(views=views), VineObstacles((floor_piece(-0.8),)))
-    assert [v.name for v in scan.views] == ["left", "up"] and scan.skipped == {}
+    assert [v.name for v in scan.views] == ["left", "up", "pan-left-up"] and scan.skipped == {}
     T_capture = np.asarray(ur5.camera_pose(q_capture).homogeneous)
     for view, wanted in zip(scan.views, views, strict=True):
         reached = np.asarray(ur5.camera_pose(view.q).homogeneous)
@@ -73,7 +96,7 @@ def test_the_ur5_reaches_the_shipped_views_with_its_camera(
     # The moves out, between the views and back to the capture configuration.
     assert scan.scan_time_s > sum(v.move_s for v in scan.views)
     data = scan.to_dict()
-    assert [v["name"] for v in data["views"]] == ["left", "up"]
+    assert [v["name"] for v in data["views"]] == ["left", "up", "pan-left-up"]
 
 
 def test_views_out_of_reach_or_colliding_are_left_out_and_the_scan_goes_on(
@@ -124,3 +147,33 @@ def test_what_the_capture_saw_blocks_the_scan_moves(ur5: Robot, q_capture: np.nd
     far = np.full((36, 64), 2.0)
     far[:, :10] = np.nan
     assert len(depth_surface_obstacles(far, camera)) == 0
+
+
+def test_what_a_view_saw_blocks_the_moves_after_it(ur5: Robot, q_capture: np.ndarray) -> None:
+    views = [ScanView(name="left", right_m=-0.15), ScanView(name="up", up_m=0.15)]
+    T_capture = np.asarray(ur5.camera_pose(q_capture).homogeneous)
+    camera_up = view_camera_pose(T_capture, views[1], 0.45)[:3, 3]
+    # What the "left" view sees: a post where the "up" view's camera would be.
+    post = box_piece(camera_up, np.array([0.1, 0.1, 0.1]), name="left surface")
+    looked: list[str] = []
+
+    def observe(view: PlannedView) -> CollisionChecker:
+        looked.append(view.name)
+        return CollisionChecker(ur5, VineObstacles((post,)))
+
+    checker = CollisionChecker(ur5, VineObstacles())
+    scan = plan_scan(
+        ur5,
+        q_capture,
+        checker,
+        ScanSettings(views=views),
+        limits=Limits.of(ur5.limits),
+        dt=DT,
+        check_step_rad=STEP,
+        observe=observe,
+    )
+    assert looked == ["left"] and [v.name for v in scan.views] == ["left"]
+    assert "left surface" in scan.skipped["up"]
+    # Without what the view saw the same move is free.
+    blind = _scan(ur5, q_capture, ScanSettings(views=views), VineObstacles())
+    assert [v.name for v in blind.views] == ["left", "up"]

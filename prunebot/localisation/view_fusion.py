@@ -191,10 +191,14 @@ def _unexplained_runs(
         return []
     radius = float(cane["radius"])
     explained = np.zeros(len(points), dtype=bool) if seen_empty is None else seen_empty(points)
+    lo, hi = points.min(axis=0), points.max(axis=0)
     for line, line_radius in kept:
         if len(line) == 0:
             continue
         reach = radius + line_radius + settings.tolerance_m
+        gap = np.maximum(np.maximum(line.min(axis=0) - hi, lo - line.max(axis=0)), 0.0)
+        if float(np.linalg.norm(gap)) > reach:
+            continue  # the two bounding boxes are farther apart than the reach
         explained |= distance_to_polyline(points, line) <= reach
     runs = []
     index = np.flatnonzero(~explained)

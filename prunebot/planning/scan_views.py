@@ -33,13 +33,13 @@ can be replayed and validated.
 from __future__ import annotations
 
 import itertools
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 from pydantic import Field, field_validator
+from scipy.spatial.transform import Rotation
 
 from prunebot.camera import look_at
 from prunebot.planning.cartesian_path import densify
@@ -156,18 +156,8 @@ def view_camera_pose(
 
 def _turn(pan_deg: float, tilt_deg: float) -> np.ndarray:
     """R_view_turned: pan about the optical frame's y (down), then tilt about the new x (right)."""
-    pan, tilt = math.radians(pan_deg), math.radians(tilt_deg)
-    about_down = np.array(
-        [[math.cos(pan), 0.0, math.sin(pan)], [0.0, 1.0, 0.0], [-math.sin(pan), 0.0, math.cos(pan)]]
-    )
-    about_right = np.array(
-        [
-            [1.0, 0.0, 0.0],
-            [0.0, math.cos(tilt), -math.sin(tilt)],
-            [0.0, math.sin(tilt), math.cos(tilt)],
-        ]
-    )
-    return about_down @ about_right
+    turned: np.ndarray = Rotation.from_euler("YX", [pan_deg, tilt_deg], degrees=True).as_matrix()
+    return turned
 
 
 def plan_scan(

@@ -10,6 +10,7 @@ from prunebot.localisation.occupancy import (
     OccupancySettings,
     VoxelState,
     build_occupancy,
+    cubes_seen_free,
     envelope_from_points,
     envelope_from_row,
     refined_blocked,
@@ -119,6 +120,32 @@ def test_a_second_view_sees_what_the_first_did_not() -> None:
     fused = build_occupancy([(depth, camera), (depth, moved)], _envelope(), SETTINGS)
     assert fused.state_at(point).tolist() == [FREE]
     assert fused.state_at(np.array([[0.8, 0.0, 0.0]])).tolist() == [FREE]
+
+
+def test_cubes_are_seen_free_in_front_of_the_wall_not_across_a_rod_or_beyond_the_image() -> None:
+    camera = _camera()
+    depth = _plane_depth(camera)
+    xs = np.arange(camera.width)
+    depth[:, np.abs((xs - camera.cx) / camera.fx * 0.71) <= 0.005] = 0.71  # a rod 1 cm wide
+    centres = np.array(
+        [
+            [0.8, 0.2, 0.0],  # in front of the wall, beside the rod
+            [0.71, 0.0, 0.0],  # on the rod
+            [0.71, 0.02, 0.0],  # beside the rod, but the cube reaches it
+            [0.71, 0.04, 0.0],  # beside the rod, the cube clear of it
+            [1.2, 0.0, 0.0],  # behind the wall
+            [0.8, 1.0, 0.0],  # beside the image
+        ]
+    )
+    free = cubes_seen_free([(depth, camera)], centres, 0.05, SETTINGS)
+    assert free.tolist() == [True, False, False, True, False, False]
+    # A second view that sees the wall beside the first one.
+    T = camera.T_base_camera.copy()
+    T[1, 3] = 1.0
+    beside = (_plane_depth(camera), camera.with_pose(T))
+    both = cubes_seen_free([(depth, camera), beside], centres, 0.05, SETTINGS)
+    assert both.tolist() == [True, False, False, True, False, True]
+    assert not cubes_seen_free([], centres, 0.05).any()
 
 
 def test_the_voxel_count_is_bounded_with_a_typed_error() -> None:

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from prunebot.camera import CameraModel, look_at
 from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine
 from prunebot.localisation.view_fusion import (
     ViewCanes,
@@ -126,3 +127,30 @@ def test_a_view_s_own_guess_is_explained_by_the_capture_s_guess() -> None:
     capture = _capture({"id": "4", "radius": 0.004, "points": points.tolist()})
     fused = fuse_descriptions(capture, [view], SETTINGS, observed=[(points[:4], 0.004)])
     assert fused.added == {"left": []}
+
+
+def test_a_view_s_guess_through_space_an_image_saw_empty_is_dropped() -> None:
+    # The capture at the origin looks along +x (60 x 45 deg) at a wall 1 m away: it sees empty
+    # the space in front of the wall, up to |y| = 0.35 m at x = 0.6 m.
+    T = look_at(eye=np.zeros(3), target=np.array([1.0, 0.0, 0.0]), up=np.array([0.0, 0.0, 1.0]))
+    camera = CameraModel.from_fov(
+        width=160, height=120, hfov_deg=60.0, vfov_deg=45.0, T_base_camera=T
+    )
+    wall = np.full((camera.height, camera.width), 1.0)
+    # A turned view continued a cane straight through that space, and on beside the image.
+    guess = {**_cane("3-beyond0", [0.6, 0.0, 0.0], [0.6, 1.0, 0.0], radius=0.004), "guess": True}
+    capture = _capture(_cane("4", [1.0, 0.0, -0.3], [1.0, 0.0, 0.3]))
+    blind = fuse_descriptions(capture, [ViewCanes("pan", [guess])], SETTINGS)
+    assert blind.added == {"pan": ["pan/3-beyond0.0"]}
+    fused = fuse_descriptions(
+        capture, [ViewCanes("pan", [guess])], SETTINGS, images=[(wall, camera)]
+    )
+    (added,) = [c for c in fused.description["vine"]["canes"] if c["id"].startswith("pan/")]
+    y = np.asarray(added["points"])[:, 1]
+    # Kept only from where the cube about a point (radius plus the clearance) leaves the image.
+    edge = 0.6 * np.tan(np.radians(30.0))
+    assert edge - 0.04 < y[0] < edge and y[-1] == pytest.approx(1.0)
+    # What a view saw is never dropped so: the same line seen, not guessed, stays whole.
+    seen = _cane("3", [0.6, 0.0, 0.0], [0.6, 1.0, 0.0], radius=0.004)
+    kept = fuse_descriptions(capture, [ViewCanes("pan", [seen])], SETTINGS, images=[(wall, camera)])
+    assert kept.added == {"pan": ["pan/3.0"]}

@@ -14,8 +14,8 @@ lines to the capture's obstacle description:
   twice. What was guessed (a cane continued straight beyond the image border, a base piece)
   never explains what a view saw: a view that sees that wood adds it where it really is,
   beside the guess, which stays; a view's own guess is added only where no line, seen or
-  guessed, explains it, and where no image (the capture or a view) saw empty the cube of side
-  twice its radius plus `guess_clearance_m` (10 mm) about it
+  guessed, explains it, and where no image (the capture or a view) saw empty the cube about it
+  whose half side is its radius plus `guess_clearance_m` (3 mm, for depth noise)
   (`prunebot.localisation.occupancy.cubes_seen_free`): a view turned away from the capture
   continues a cane straight beyond its border, right beside the capture's cuts, through space
   the capture saw empty;
@@ -63,7 +63,7 @@ class ViewFusionSettings(Settings):
         0.015, ge=0.0, description="[m] beyond the two radii: a sample this near is the same wood"
     )
     guess_clearance_m: float = Field(
-        0.01, ge=0.0, description="[m] beyond its radius: a view's guess seen empty this far off"
+        0.003, ge=0.0, description="[m] beyond its radius: a view's guess seen empty this far off"
     )
     nodes: NodeFusionSettings = NodeFusionSettings()
     cuts: ViewCutSettings = ViewCutSettings()

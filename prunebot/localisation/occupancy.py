@@ -31,6 +31,8 @@ of holes is not seen. For speed the depths are first reduced to their minimum ov
 eroded by a window no smaller than the footprint (a superset: only ever more conservative).
 Surface points (every `pixel_stride`-th pixel on both axes, back-projected) mark their voxels
 OCCUPIED. Several views fuse: OCCUPIED in any view wins, then FREE in any view, else UNKNOWN.
+`EmptySpace` asks the same free-space test of any cubes, without a map or an envelope (the
+stretches of cane a scan view guessed, `prunebot.localisation.view_fusion`).
 
 The planner's collision pieces are made from the map by `prunebot.planning.occupancy_obstacles`;
 `voxels_near` picks the voxels near the cuts that it keeps apart (exemptible at a cut) and
@@ -313,8 +315,9 @@ def build_occupancy(
     occupied = np.zeros(shape, dtype=bool)
     for depth_m, camera in views:
         check_depth_fits(depth_m, camera, source="occupancy depth")
+        tables = _DepthTables(depth_m, settings.pixel_stride)
         free |= _seen_free(
-            depth_m, camera, envelope.T_base_envelope, centres, settings.voxel_m, settings
+            tables, camera, envelope.T_base_envelope, centres, settings.voxel_m, settings
         )
         _mark_surface(occupied, empty, depth_m, camera, settings.pixel_stride)
     state = np.where(free, VoxelState.FREE, VoxelState.UNKNOWN).astype(np.uint8).reshape(shape)
@@ -345,33 +348,43 @@ def refined_blocked(
     free = np.zeros(len(sub), dtype=bool)
     for depth_m, camera in occupancy.views:
         T = occupancy.envelope.T_base_envelope
-        free |= _seen_free(depth_m, camera, T, centres, side_m, occupancy.settings)
+        tables = _DepthTables(depth_m, occupancy.settings.pixel_stride)
+        free |= _seen_free(tables, camera, T, centres, side_m, occupancy.settings)
     return sub[~free], rows[~free]
 
 
-def cubes_seen_free(
-    views: Sequence[tuple[DepthImage, CameraModel]],
-    centres_base: np.ndarray,
-    side_m: float,
-    settings: OccupancySettings | None = None,
-) -> np.ndarray:
-    """Which cubes some view sees free, by `build_occupancy`'s test (no map, no envelope).
+class EmptySpace:
+    """Where depth images saw empty space, asked of cubes again and again (no map, no envelope).
 
-    The cubes: centres (N, 3) in the base frame, axis-aligned there, side `side_m` [m]. A cube
-    is seen free when every ray of a view through it ends beyond it, so it holds no surface that
-    view saw.
+    The test is `build_occupancy`'s: a cube (axis-aligned in the base frame) is seen free when,
+    in some view, its footprint lies inside the image, at least `min_valid_fraction` of its
+    pixels have depth and every one of those depths lies beyond its far corner by
+    `free_margin_m`; so it holds no surface that view saw. Each image's pooled depths, valid-pixel
+    sums and erosions are made once, so many small queries stay cheap.
     """
-    settings = settings or OccupancySettings()
-    centres = np.asarray(centres_base, dtype=float).reshape(-1, 3)
-    free = np.zeros(len(centres), dtype=bool)
-    for depth_m, camera in views:
-        check_depth_fits(depth_m, camera, source="free-space depth")
-        free |= _seen_free(depth_m, camera, np.eye(4), centres, side_m, settings)
-    return free
+
+    def __init__(
+        self,
+        views: Sequence[tuple[DepthImage, CameraModel]],
+        settings: OccupancySettings | None = None,
+    ) -> None:
+        self.settings = settings or OccupancySettings()
+        self._views = []
+        for depth_m, camera in views:
+            check_depth_fits(depth_m, camera, source="free-space depth")
+            self._views.append((_DepthTables(depth_m, self.settings.pixel_stride), camera))
+
+    def cubes_seen_free(self, centres_base: np.ndarray, side_m: float) -> np.ndarray:
+        """Which cubes (centres (N, 3) in the base frame, side `side_m` [m]) a view saw free."""
+        centres = np.asarray(centres_base, dtype=float).reshape(-1, 3)
+        free = np.zeros(len(centres), dtype=bool)
+        for tables, camera in self._views:
+            free |= _seen_free(tables, camera, np.eye(4), centres, side_m, self.settings)
+        return free
 
 
 def _seen_free(
-    depth_m: DepthImage,
+    tables: _DepthTables,
     camera: CameraModel,
     T_base_frame: np.ndarray,
     centres_frame: np.ndarray,
@@ -403,54 +416,65 @@ def _seen_free(
     seen &= (u0 <= u1) & (v0 <= v1)
     rows, z_far = rows[seen], z_far[seen]
     u0, u1, v0, v1 = (a[seen].astype(np.int64) for a in (u0, u1, v0, v1))
-    counts = _rect_sums(np.isfinite(depth_m), u0, u1, v0, v1)
+    counts = tables.valid_pixels(u0, u1, v0, v1)
     pixels = (u1 - u0 + 1) * (v1 - v0 + 1)
     enough = (counts > 0) & (counts >= settings.min_valid_fraction * pixels)
-    nearest = _footprint_minimum(depth_m, settings.pixel_stride, u0, u1, v0, v1)
+    nearest = tables.footprint_minimum(u0, u1, v0, v1)
     free[rows] = enough & (z_far + settings.free_margin_m < nearest)
     return free
 
 
-def _rect_sums(
-    mask: np.ndarray, u0: np.ndarray, u1: np.ndarray, v0: np.ndarray, v1: np.ndarray
-) -> np.ndarray:
-    """How many pixels of `mask` are set in each rectangle [u0, u1] x [v0, v1] (inclusive)."""
-    table = np.zeros((mask.shape[0] + 1, mask.shape[1] + 1), dtype=np.int64)
-    table[1:, 1:] = np.cumsum(np.cumsum(mask, axis=0), axis=1)
-    total: np.ndarray = (
-        table[v1 + 1, u1 + 1] - table[v0, u1 + 1] - table[v1 + 1, u0] + table[v0, u0]
-    )
-    return total
+class _DepthTables:
+    """One depth image made ready for footprint queries: valid-pixel sums, pooled minima."""
 
+    def __init__(self, depth_m: DepthImage, stride: int) -> None:
+        finite = np.isfinite(depth_m)
+        self._valid = np.zeros((finite.shape[0] + 1, finite.shape[1] + 1), dtype=np.int64)
+        self._valid[1:, 1:] = np.cumsum(np.cumsum(finite, axis=0), axis=1)
+        self._stride = stride
+        self._blocks = _block_minimum(depth_m, stride)
+        self._ladder = _window_ladder(max(self._blocks.shape))
+        self._eroded: dict[tuple[int, int], np.ndarray] = {}
 
-def _footprint_minimum(
-    depth_m: DepthImage,
-    stride: int,
-    u0: np.ndarray,
-    u1: np.ndarray,
-    v0: np.ndarray,
-    v1: np.ndarray,
-) -> np.ndarray:
-    """The smallest depth [m] over (at least) each rectangle of pixels; inf where all are holes.
+    def valid_pixels(
+        self, u0: np.ndarray, u1: np.ndarray, v0: np.ndarray, v1: np.ndarray
+    ) -> np.ndarray:
+        """How many pixels with depth each rectangle [u0, u1] x [v0, v1] (inclusive) holds."""
+        table = self._valid
+        total: np.ndarray = (
+            table[v1 + 1, u1 + 1] - table[v0, u1 + 1] - table[v1 + 1, u0] + table[v0, u0]
+        )
+        return total
 
-    Depths are pooled by their minimum over `stride`-pixel blocks; each rectangle's blocks are
-    covered by a window around their middle block, whose half sides (in blocks) come from a
-    ladder growing by about sqrt(2) (0, 1, 2, 3, 4, 6, 8, 12, ...), and the window's minimum is
-    read from the block image eroded by it (one erosion per window size used).
-    """
-    blocks = _block_minimum(depth_m, stride)
-    b_u0, b_u1, b_v0, b_v1 = u0 // stride, u1 // stride, v0 // stride, v1 // stride
-    mid_u, mid_v = (b_u0 + b_u1) // 2, (b_v0 + b_v1) // 2
-    ladder = _window_ladder(max(blocks.shape))
-    step_u = np.searchsorted(ladder, b_u1 - mid_u)
-    step_v = np.searchsorted(ladder, b_v1 - mid_v)
-    nearest = np.full(len(u0), np.inf)
-    pairs, which = np.unique(np.column_stack((step_u, step_v)), axis=0, return_inverse=True)
-    for n, (step_x, step_y) in enumerate(pairs.tolist()):
-        rows = np.flatnonzero(which.reshape(-1) == n)
-        eroded = _erode(blocks, int(ladder[step_x]), int(ladder[step_y]))
-        nearest[rows] = eroded[mid_v[rows], mid_u[rows]]
-    return nearest
+    def footprint_minimum(
+        self, u0: np.ndarray, u1: np.ndarray, v0: np.ndarray, v1: np.ndarray
+    ) -> np.ndarray:
+        """The smallest depth [m] over (at least) each rectangle of pixels; inf where all are holes.
+
+        Depths are pooled by their minimum over `stride`-pixel blocks; each rectangle's blocks are
+        covered by a window around their middle block, whose half sides (in blocks) come from a
+        ladder growing by about sqrt(2) (0, 1, 2, 3, 4, 6, 8, 12, ...), and the window's minimum
+        is read from the block image eroded by it (one erosion per window size, kept).
+        """
+        stride, ladder = self._stride, self._ladder
+        b_u0, b_u1, b_v0, b_v1 = u0 // stride, u1 // stride, v0 // stride, v1 // stride
+        mid_u, mid_v = (b_u0 + b_u1) // 2, (b_v0 + b_v1) // 2
+        step_u = np.searchsorted(ladder, b_u1 - mid_u)
+        step_v = np.searchsorted(ladder, b_v1 - mid_v)
+        nearest = np.full(len(u0), np.inf)
+        pairs, which = np.unique(np.column_stack((step_u, step_v)), axis=0, return_inverse=True)
+        for n, (step_x, step_y) in enumerate(pairs.tolist()):
+            rows = np.flatnonzero(which.reshape(-1) == n)
+            nearest[rows] = self._erosion(int(ladder[step_x]), int(ladder[step_y]))[
+                mid_v[rows], mid_u[rows]
+            ]
+        return nearest
+
+    def _erosion(self, half_x: int, half_y: int) -> np.ndarray:
+        key = (half_x, half_y)
+        if key not in self._eroded:
+            self._eroded[key] = _erode(self._blocks, half_x, half_y)
+        return self._eroded[key]
 
 
 def _window_ladder(largest: int) -> np.ndarray:

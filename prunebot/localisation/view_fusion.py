@@ -16,7 +16,7 @@ lines to the capture's obstacle description:
   beside the guess, which stays; a view's own guess is added only where no line, seen or
   guessed, explains it, and where no image (the capture or a view) saw empty the cube about it
   whose half side is its radius plus `guess_clearance_m` (3 mm, for depth noise)
-  (`prunebot.localisation.occupancy.cubes_seen_free`): a view turned away from the capture
+  (`prunebot.localisation.occupancy.EmptySpace`): a view turned away from the capture
   continues a cane straight beyond its border, right beside the capture's cuts, through space
   the capture saw empty;
 - each run of unexplained samples, with one explained sample either side where there is one so
@@ -41,11 +41,9 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from prunebot.camera import CameraModel
 from prunebot.geometry import distance_to_polyline
-from prunebot.localisation.depth_image import DepthImage
 from prunebot.localisation.node_fusion import NodeFusionSettings
-from prunebot.localisation.occupancy import OccupancySettings, cubes_seen_free
+from prunebot.localisation.occupancy import EmptySpace
 from prunebot.localisation.perceived_vine import PerceivedVine, obstacle_entry
 from prunebot.localisation.view_cuts import ViewCutSettings
 from prunebot.settings import Settings
@@ -130,8 +128,7 @@ def fuse_descriptions(
     settings: ViewFusionSettings,
     *,
     observed: Sequence[tuple[np.ndarray, float]] | None = None,
-    images: Sequence[tuple[DepthImage, CameraModel]] = (),
-    free_space: OccupancySettings | None = None,
+    empty_space: EmptySpace | None = None,
 ) -> FusedDescription:
     """`capture` (an obstacle description) with the wood only the `views` saw (module docstring).
 
@@ -139,8 +136,8 @@ def fuse_descriptions(
     some of its lines are guessed (continued beyond the image border, base pieces): only those
     (and what earlier views saw) explain what a view saw; a view's own guesses (`"guess": True`
     entries) are explained by any line. None: every line of `capture` is seen.
-    `images`: the depth images [m] with their cameras (the capture's and the views') whose empty
-    space removes a view's guesses, by the test of `free_space` (default OccupancySettings()).
+    `empty_space`: where the depth images (the capture's and the views') saw empty space, which
+    removes a view's guesses; None: nothing is removed so.
     """
     every = [_line(c) for c in capture["vine"]["canes"]]
     if observed is None:
@@ -158,9 +155,10 @@ def fuse_descriptions(
             side_m = 2.0 * (float(cane["radius"]) + settings.guess_clearance_m)
 
             def seen_empty(points: np.ndarray, side_m: float = side_m) -> np.ndarray:
-                return cubes_seen_free(images, points, side_m, free_space)
+                assert empty_space is not None
+                return empty_space.cubes_seen_free(points, side_m)
 
-            empty = seen_empty if guess and images else None
+            empty = seen_empty if guess and empty_space is not None else None
             for k, points in enumerate(_unexplained_runs(cane, explaining, settings, empty)):
                 entry = {
                     "id": f"{view.view}/{cane['id']}.{k}",

@@ -43,7 +43,7 @@ from prunebot.formats.targets import CutTarget, load_targets, save_targets
 from prunebot.formats.view_folder import ViewFolder
 from prunebot.localisation.localise import Localisation
 from prunebot.localisation.observation import Observation, ObservedCuts, observe_cuts
-from prunebot.localisation.occupancy import build_occupancy, vine_envelope
+from prunebot.localisation.occupancy import EmptySpace, build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
 from prunebot.localisation.view_cuts import on_obstacle_canes
 from prunebot.localisation.view_fusion import (
@@ -226,8 +226,7 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
         _view_canes(source),
         settings.view_fusion,
         observed=seen,
-        images=images,
-        free_space=settings.occupancy,
+        empty_space=EmptySpace(images, settings.occupancy),
     )
     description, notes = fused.description, _fusion_notes(fused.added)
     obstacles = obstacles_from_description(

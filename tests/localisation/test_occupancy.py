@@ -4,13 +4,13 @@ import pytest
 from prunebot.camera import CameraModel, look_at
 from prunebot.errors import DepthImageError, InvalidInputError
 from prunebot.localisation.occupancy import (
+    EmptySpace,
     Envelope,
     EnvelopeSettings,
     OccupancyLimitError,
     OccupancySettings,
     VoxelState,
     build_occupancy,
-    cubes_seen_free,
     envelope_from_points,
     envelope_from_row,
     refined_blocked,
@@ -137,15 +137,15 @@ def test_cubes_are_seen_free_in_front_of_the_wall_not_across_a_rod_or_beyond_the
             [0.8, 1.0, 0.0],  # beside the image
         ]
     )
-    free = cubes_seen_free([(depth, camera)], centres, 0.05, SETTINGS)
+    free = EmptySpace([(depth, camera)], SETTINGS).cubes_seen_free(centres, 0.05)
     assert free.tolist() == [True, False, False, True, False, False]
     # A second view that sees the wall beside the first one.
     T = camera.T_base_camera.copy()
     T[1, 3] = 1.0
     beside = (_plane_depth(camera), camera.with_pose(T))
-    both = cubes_seen_free([(depth, camera), beside], centres, 0.05, SETTINGS)
+    both = EmptySpace([(depth, camera), beside], SETTINGS).cubes_seen_free(centres, 0.05)
     assert both.tolist() == [True, False, False, True, False, True]
-    assert not cubes_seen_free([], centres, 0.05).any()
+    assert not EmptySpace([]).cubes_seen_free(centres, 0.05).any()
 
 
 def test_the_voxel_count_is_bounded_with_a_typed_error() -> None:

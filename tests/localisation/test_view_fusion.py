@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from prunebot.camera import CameraModel, look_at
+from prunebot.localisation.occupancy import EmptySpace
 from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine
 from prunebot.localisation.view_fusion import (
     ViewCanes,
@@ -143,7 +144,7 @@ def test_a_view_s_guess_through_space_an_image_saw_empty_is_dropped() -> None:
     blind = fuse_descriptions(capture, [ViewCanes("pan", [guess])], SETTINGS)
     assert blind.added == {"pan": ["pan/3-beyond0.0"]}
     fused = fuse_descriptions(
-        capture, [ViewCanes("pan", [guess])], SETTINGS, images=[(wall, camera)]
+        capture, [ViewCanes("pan", [guess])], SETTINGS, empty_space=EmptySpace([(wall, camera)])
     )
     (added,) = [c for c in fused.description["vine"]["canes"] if c["id"].startswith("pan/")]
     y = np.asarray(added["points"])[:, 1]
@@ -152,5 +153,7 @@ def test_a_view_s_guess_through_space_an_image_saw_empty_is_dropped() -> None:
     assert edge - 0.04 < y[0] < edge and y[-1] == pytest.approx(1.0)
     # What a view saw is never dropped so: the same line seen, not guessed, stays whole.
     seen = _cane("3", [0.6, 0.0, 0.0], [0.6, 1.0, 0.0], radius=0.004)
-    kept = fuse_descriptions(capture, [ViewCanes("pan", [seen])], SETTINGS, images=[(wall, camera)])
+    kept = fuse_descriptions(
+        capture, [ViewCanes("pan", [seen])], SETTINGS, empty_space=EmptySpace([(wall, camera)])
+    )
     assert kept.added == {"pan": ["pan/3.0"]}

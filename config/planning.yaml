@@ -161,6 +161,5 @@ planning:
       - {name: pan-left, pan_deg: -55.0}
       - {name: pan-left-down, pan_deg: -55.0, tilt_deg: -30.0}
       - {name: tilt-down, tilt_deg: -35.0}
-      - {name: pan-right-down, pan_deg: 55.0, tilt_deg: -30.0}
     aim_distance_m: 0.45         # [m] every view looks at this point of the capture's optical axis
     position_tolerance_m: 0.002  # [m] a view's camera pose reached within this

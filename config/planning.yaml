@@ -153,13 +153,8 @@ planning:
       - {name: left, right_m: -0.15, up_m: 0.0}
       - {name: up, right_m: 0.0, up_m: 0.15}
       - {name: right, right_m: 0.15, up_m: 0.0}
-      # turned about the camera's centre: the space beside the image, around it in a ring
-      - {name: pan-right, pan_deg: 55.0}
-      - {name: pan-right-up, pan_deg: 55.0, tilt_deg: 30.0}
-      - {name: tilt-up, tilt_deg: 35.0}
-      - {name: pan-left-up, pan_deg: -55.0, tilt_deg: 30.0}
-      - {name: pan-left, pan_deg: -55.0}
-      - {name: pan-left-down, pan_deg: -55.0, tilt_deg: -30.0}
-      - {name: tilt-down, tilt_deg: -35.0}
+      # Views turned about the camera's centre see beside the image (docs/planning.md measures
+      # them): e.g. {name: pan-right, pan_deg: 55.0}, {name: pan-right-up, pan_deg: 55.0,
+      # tilt_deg: 30.0}, {name: tilt-up, tilt_deg: 35.0}, ... in a ring round the capture.
     aim_distance_m: 0.45         # [m] every view looks at this point of the capture's optical axis
     position_tolerance_m: 0.002  # [m] a view's camera pose reached within this

@@ -346,8 +346,8 @@ def refined_blocked(
     side_m = occupancy.voxel_m / factor
     centres = occupancy.envelope.lo + (sub + 0.5) * side_m
     free = np.zeros(len(sub), dtype=bool)
+    T = occupancy.envelope.T_base_envelope
     for depth_m, camera in occupancy.views:
-        T = occupancy.envelope.T_base_envelope
         tables = _DepthTables(depth_m, occupancy.settings.pixel_stride)
         free |= _seen_free(tables, camera, T, centres, side_m, occupancy.settings)
     return sub[~free], rows[~free]

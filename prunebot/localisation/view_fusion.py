@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -152,14 +152,8 @@ def fuse_descriptions(
         for cane in view.canes:
             guess = bool(cane.get("guess", False))
             explaining = seen + guessed if guess else seen
-            side_m = 2.0 * (float(cane["radius"]) + settings.guess_clearance_m)
-
-            def seen_empty(points: np.ndarray, side_m: float = side_m) -> np.ndarray:
-                assert empty_space is not None
-                return empty_space.cubes_seen_free(points, side_m)
-
-            empty = seen_empty if guess and empty_space is not None else None
-            for k, points in enumerate(_unexplained_runs(cane, explaining, settings, empty)):
+            carving = empty_space if guess else None
+            for k, points in enumerate(_unexplained_runs(cane, explaining, settings, carving)):
                 entry = {
                     "id": f"{view.view}/{cane['id']}.{k}",
                     "radius": float(cane["radius"]),
@@ -181,14 +175,18 @@ def _unexplained_runs(
     cane: dict[str, Any],
     kept: list[tuple[np.ndarray, float]],
     settings: ViewFusionSettings,
-    seen_empty: Callable[[np.ndarray], np.ndarray] | None = None,
+    empty_space: EmptySpace | None = None,
 ) -> list[np.ndarray]:
     """The stretches of `cane` no kept line explains and no image saw empty, as (K >= 2, 3)."""
     points = resample(np.asarray(cane["points"], dtype=float).reshape(-1, 3), settings.step_m)
     if len(points) < 2:
         return []
     radius = float(cane["radius"])
-    explained = np.zeros(len(points), dtype=bool) if seen_empty is None else seen_empty(points)
+    if empty_space is None:
+        explained = np.zeros(len(points), dtype=bool)
+    else:
+        side_m = 2.0 * (radius + settings.guess_clearance_m)
+        explained = empty_space.cubes_seen_free(points, side_m)
     lo, hi = points.min(axis=0), points.max(axis=0)
     for line, line_radius in kept:
         if len(line) == 0:

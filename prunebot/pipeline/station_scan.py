@@ -1,16 +1,25 @@
-"""A station's capture with its scan: plan the scan views, render them with the capture, write.
+"""A station's arrival, capture and scan: plan the moves, render the images, write the scene.
 
 `simulate_station` is what `prunebot demo` does at each station and `prunebot sim generate
---scan` does once: it renders the capture (`prunebot.sim.generate.simulate`), plans the scan
-views of `planning.scan` from the capture configuration (`plan_station_scan`:
-`prunebot.planning.scan_views.plan_scan` against what is known then: the simulated row's
-trellis as a grower measures it once, `sim_row_description`, the ground, and the surface the
-capture's depth image saw, `depth_surface_obstacles`, 1 cm cells), renders each view as soon as
-it is reached (`with_views`), so that the moves after it are checked against its surface too,
-and writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the
-scan plan).
-A fixed camera cannot move: it takes no scan, and neither does a call with `scan` off or a
-`planning.scan` without views (then no scan.json is written).
+--scan` does once:
+1. it renders the capture (`prunebot.sim.generate.simulate`) at the capture configuration;
+2. the arrival (`planning.scan.arrival_back_m`, `prunebot.planning.scan_views`): the arm comes
+   to the station in its travel configuration, the camera that far back along the capture's
+   axis, and takes the arrival view there (views/arrival/). The move on to the capture
+   configuration is checked against what is known then: the simulated row's trellis as a
+   grower measures it once (`sim_row_description`), the ground, and the surface the arrival
+   view's depth image saw (`depth_surface_obstacles`, 1 cm cells). When that move is not free
+   the capture is rendered again from the travel configuration, the arrival view is dropped
+   and the scene's capture configuration is the travel configuration;
+3. it plans the scan views of `planning.scan` from the capture configuration
+   (`plan_station_scan`: `prunebot.planning.scan_views.plan_scan` against the trellis, the
+   ground and the surfaces of the capture and the arrival view), renders each view as soon as
+   it is reached (`with_views`), so that the moves after it are checked against its surface
+   too;
+4. it writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the arrival and
+   the scan plan).
+A fixed camera cannot move: it takes neither, and neither does a call with `scan` off. With
+`arrival_back_m` 0 and no `planning.scan` views no scan.json is written.
 """
 
 from __future__ import annotations
@@ -28,7 +37,15 @@ from prunebot.formats.row_description import PostRow, RowDescription, RowExtent,
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
-from prunebot.planning.scan_views import PlannedView, ScanPlan, plan_scan
+from prunebot.planning.scan_views import (
+    ARRIVAL_VIEW,
+    Arrival,
+    PlannedView,
+    ScanPlan,
+    plan_arrival,
+    plan_scan,
+    travel_configuration,
+)
 from prunebot.planning.timing import Limits
 from prunebot.planning.trellis_obstacles import trellis_obstacles
 from prunebot.planning.vine_obstacles import VineObstacles, floor_piece
@@ -37,7 +54,7 @@ from prunebot.sim.growth import build_trellis
 from prunebot.sim.vine_settings import SimSettings, TrellisSettings
 
 if TYPE_CHECKING:
-    from prunebot.sim.generate import SimCapture
+    from prunebot.sim.generate import SimCapture, SimView
 
 SCAN_FILE = "scan.json"
 """The scan plan's file in the scene folder (`ScanPlan.to_dict`)."""
@@ -52,35 +69,98 @@ def simulate_station(
     *,
     scan: bool = True,
 ) -> tuple[SimCapture, ScanPlan]:
-    """Plan the scan, render the capture and its views, write `scene_dir` (module docstring)."""
+    """Arrive, plan the scan, render the capture and its views, write `scene_dir` (module doc)."""
     # PyBullet: imported where a vine is simulated.
-    from prunebot.sim.generate import simulate, with_views, write_scene
+    from prunebot.sim.generate import simulate, write_scene
 
     plan = ScanPlan(())
-    scanning = scan and sim.camera.mount == "eye_in_hand" and bool(planning.scan.views)
+    eye_in_hand = scan and sim.camera.mount == "eye_in_hand"
+    scanning = eye_in_hand and bool(planning.scan.views)
     capture = simulate(sim, seed=seed, robot=robot, robot_dir=robot.spec_dir, keep_world=True)
     try:
+        arrival: Arrival | None = None
+        if eye_in_hand and planning.scan.arrival_back_m > 0.0:
+            capture, sim, arrival = _arrive(seed, robot, sim, planning, capture)
+        seen = depth_surface_obstacles(capture.depth_m, capture.camera)
+        if arrival is not None and arrival.route is not None:
+            seen = seen.merged(_surface(capture.views[-1]))
         if scanning:
             taken = [capture]
 
             def look(view: PlannedView) -> VineObstacles:
-                taken[0] = with_views(taken[0], sim, robot, [(view.name, view.q)])
-                seen = taken[0].views[-1]
-                return depth_surface_obstacles(
-                    seen.depth_m, seen.camera, name=f"{view.name} surface"
-                )
+                taken[0] = _with_view(taken[0], sim, robot, view.name, view.q)
+                return _surface(taken[0].views[-1])
 
-            seen = depth_surface_obstacles(capture.depth_m, capture.camera)
             plan = plan_station_scan(robot, capture.q_capture, sim, planning, seen=seen, look=look)
             capture = taken[0]
+        plan = plan.with_arrival(arrival)
     finally:
         if capture.world is not None:
             capture.world.close()
     capture = dataclasses.replace(capture, world=None)
     write_scene(capture, sim, scene_dir)
-    if scanning:
+    if eye_in_hand and (scanning or plan.arrival is not None):
         write_json(scene_dir / SCAN_FILE, plan.to_dict(), indent=2, end="\n")
     return capture, plan
+
+
+def _arrive(
+    seed: int, robot: Robot, sim: SimSettings, planning: PlanningSettings, capture: SimCapture
+) -> tuple[SimCapture, SimSettings, Arrival]:
+    """The arrival view and the move on to the capture; the capture, from where it is taken.
+
+    Returns the capture (with the arrival view when the arm moved on to the capture
+    configuration; else taken again from the travel configuration, the sim settings changed to
+    capture there) and how the arm arrived.
+    """
+    # PyBullet: imported where a vine is simulated.
+    from prunebot.sim.generate import simulate
+
+    q_travel = travel_configuration(robot, capture.q_capture, planning.scan, planning.ik)
+    if isinstance(q_travel, str):
+        return capture, sim, Arrival(None, problem=q_travel)
+    arrived = _with_view(capture, sim, robot, ARRIVAL_VIEW, q_travel)
+    known = station_obstacles(sim).merged(_surface(arrived.views[-1]))
+    checker = CollisionChecker.from_settings(robot, known, planning.collision)
+    limits, dt, step = _move_timing(robot, planning)
+    arrival = plan_arrival(
+        checker, q_travel, capture.q_capture, limits=limits, dt=dt, check_step_rad=step
+    )
+    if arrival.route is not None:
+        return arrived, sim, arrival
+    if capture.world is not None:
+        capture.world.close()
+    camera = sim.camera.model_copy(
+        update={"capture_q": {**sim.camera.capture_q, robot.spec.name: tuple(map(float, q_travel))}}
+    )
+    at_travel = sim.model_copy(update={"camera": camera})
+    recaptured = simulate(
+        at_travel, seed=seed, robot=robot, robot_dir=robot.spec_dir, keep_world=True
+    )
+    return recaptured, at_travel, arrival
+
+
+def _with_view(
+    capture: SimCapture, sim: SimSettings, robot: Robot, name: str, q: np.ndarray
+) -> SimCapture:
+    # PyBullet: imported where a vine is simulated.
+    from prunebot.sim.generate import with_views
+
+    return with_views(capture, sim, robot, [(name, q)])
+
+
+def _surface(view: SimView) -> VineObstacles:
+    """What a view's depth image saw, as obstacles named `<view> surface`."""
+    return depth_surface_obstacles(view.depth_m, view.camera, name=f"{view.name} surface")
+
+
+def station_obstacles(sim: SimSettings) -> VineObstacles:
+    """What is known at a station before any image: the row's trellis and the ground."""
+    T_base_row = sim.scene.T_base_row.matrix()
+    row = sim_row_description(sim.vine.trellis)
+    return trellis_obstacles(row, T_base_row).obstacles.merged(
+        VineObstacles((floor_piece(float(T_base_row[2, 3])),))
+    )
 
 
 def plan_station_scan(
@@ -95,17 +175,13 @@ def plan_station_scan(
     """The scan views of `planning.scan`, checked against what is known at the capture.
 
     That is the row's trellis, the ground and `seen` (the capture's depth surface,
-    `depth_surface_obstacles`). `look` takes a view once it is reached and returns what it saw
-    (its depth surface): the moves after it are checked against that too.
+    `depth_surface_obstacles`, with the arrival view's). `look` takes a view once it is reached
+    and returns what it saw (its depth surface): the moves after it are checked against that too.
     """
-    T_base_row = sim.scene.T_base_row.matrix()
-    row = sim_row_description(sim.vine.trellis)
-    obstacles = trellis_obstacles(row, T_base_row).obstacles.merged(
-        VineObstacles((floor_piece(float(T_base_row[2, 3])),))
-    )
+    obstacles = station_obstacles(sim)
     if seen is not None:
         obstacles = obstacles.merged(seen)
-    c, timing = planning.collision, planning.timing
+    c = planning.collision
     checker = CollisionChecker.from_settings(robot, obstacles, c)
     observe = None
     if look is not None:
@@ -115,23 +191,31 @@ def plan_station_scan(
             known[0] = known[0].merged(look(view))
             return CollisionChecker.from_settings(robot, known[0], c)
 
-    limits = Limits.of(
-        robot.limits,
-        velocity=timing.velocity_scale,
-        acceleration=timing.acceleration_scale,
-        jerk=timing.jerk_scale,
-    )
+    limits, dt, step = _move_timing(robot, planning)
     return plan_scan(
         robot,
         q_capture,
         checker,
         planning.scan,
         limits=limits,
-        dt=1.0 / timing.rate_for(robot.name),
-        check_step_rad=math.radians(planning.transit.check_step_deg),
+        dt=dt,
+        check_step_rad=step,
         ik_settings=planning.ik,
         observe=observe,
     )
+
+
+def _move_timing(robot: Robot, planning: PlanningSettings) -> tuple[Limits, float, float]:
+    """The scan moves' limits (`planning.timing` scales), control period [s], check step [rad]."""
+    timing = planning.timing
+    limits = Limits.of(
+        robot.limits,
+        velocity=timing.velocity_scale,
+        acceleration=timing.acceleration_scale,
+        jerk=timing.jerk_scale,
+    )
+    step = math.radians(planning.transit.check_step_deg)
+    return limits, 1.0 / timing.rate_for(robot.name), step
 
 
 def sim_row_description(trellis: TrellisSettings) -> RowDescription:

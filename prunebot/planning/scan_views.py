@@ -28,10 +28,19 @@ last view when that move is free, else back the way the scan came); each move is
 rest-to-rest motion (ruckig) within the robot's limits (`planning.timing` scales), and the scan time
 is the sum of their durations. scan.json (`ScanPlan.to_dict`) keeps every view's route, so the moves
 can be replayed and validated.
+
+The arm arrives at a station in its travel configuration (`travel_configuration`): the capture
+camera's pose moved `ScanSettings.arrival_back_m` back along its optical axis, found by the same
+inverse kinematics, so that the shear stands back from the row while the platform moves. There
+the camera takes an arrival view, and the move on to the capture configuration is checked
+against what it saw (`plan_arrival`: the same straight, densely checked joint move). A cane
+leaning out of the row into the shear's way at the capture is seen, and the capture is then
+taken from the travel configuration instead. The arm leaves the station the way it came.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -48,6 +57,9 @@ from prunebot.planning.ik import IKSettings, QPInverseKinematics
 from prunebot.planning.timing import Limits, rest_to_rest
 from prunebot.robot.model import Robot
 from prunebot.settings import Settings
+
+ARRIVAL_VIEW = "arrival"
+"""The name (and folder) of the view taken from the travel configuration on arrival."""
 
 
 class ScanView(Settings):
@@ -74,6 +86,13 @@ class ScanSettings(Settings):
     position_tolerance_m: float = Field(
         0.002, gt=0.0, description="[m] a view's camera reached within this of its pose"
     )
+    arrival_back_m: float = Field(
+        0.15,
+        ge=0.0,
+        le=0.5,
+        description="[m] the arm arrives with the camera this far back along the capture's "
+        "axis and looks before it moves on to the capture (0: it arrives at the capture)",
+    )
 
     @field_validator("views")
     @classmethod
@@ -82,6 +101,8 @@ class ScanSettings(Settings):
         repeated = sorted({n for n in names if names.count(n) > 1})
         if repeated:
             raise ValueError(f"scan view names must differ (each is a folder): {repeated}")
+        if ARRIVAL_VIEW in names:
+            raise ValueError(f"{ARRIVAL_VIEW!r} names the arrival view; give the view another name")
         return views
 
 
@@ -106,14 +127,49 @@ class PlannedView:
 
 
 @dataclass(frozen=True)
+class Arrival:
+    """How the arm came to its capture configuration at a station.
+
+    Attributes:
+        q_travel: the travel configuration [rad], shape (nq,), or None when out of reach.
+        route: the move from the travel to the capture configuration, shape (K, nq); None
+            when it was not taken.
+        move_s: that move's duration [s] (0 when not taken).
+        problem: why the move was not taken (out of reach, or what blocks it), or None.
+
+    """
+
+    q_travel: np.ndarray | None
+    route: np.ndarray | None = None
+    move_s: float = 0.0
+    problem: str | None = None
+
+    @property
+    def blocked(self) -> bool:
+        """The travel configuration was reached but the way on to the capture is not free."""
+        return self.q_travel is not None and self.route is None
+
+    def to_dict(self) -> dict[str, object]:
+        """A JSON-ready dictionary (scan.json's `arrival`)."""
+        return {
+            "q_travel": None if self.q_travel is None else [float(x) for x in self.q_travel],
+            "route": None if self.route is None else np.asarray(self.route).tolist(),
+            "move_s": self.move_s,
+            "problem": self.problem,
+        }
+
+
+@dataclass(frozen=True)
 class ScanPlan:
     """The views of a station's scan, in the order taken, and the views left out.
 
     Attributes:
-        views: the views taken (the capture not included).
+        views: the views taken (the capture and the arrival view not included).
         skipped: view name -> why it was left out.
-        scan_time_s: the moves capture -> views -> capture [s].
+        scan_time_s: the moves capture -> views -> capture, and the arrival's move there and
+            back when it was taken [s].
         return_route: the move from the last view back to the capture, shape (K, nq).
+        arrival: how the arm came to the capture (None: it arrived there directly).
 
     """
 
@@ -121,10 +177,19 @@ class ScanPlan:
     skipped: dict[str, str] = field(default_factory=dict)
     scan_time_s: float = 0.0
     return_route: np.ndarray | None = None
+    arrival: Arrival | None = None
+
+    def with_arrival(self, arrival: Arrival | None) -> ScanPlan:
+        """The scan with `arrival` in it: its move there and back added to the scan time."""
+        if arrival is None:
+            return self
+        total = self.scan_time_s + 2.0 * arrival.move_s
+        return dataclasses.replace(self, scan_time_s=float(total), arrival=arrival)
 
     def to_dict(self) -> dict[str, object]:
         """A JSON-ready dictionary (scan.json)."""
         return {
+            "arrival": None if self.arrival is None else self.arrival.to_dict(),
             "views": [
                 {
                     "name": v.name,
@@ -181,10 +246,7 @@ def plan_scan(
     """
     q_capture = np.asarray(q_capture, dtype=float)
     T_capture = np.asarray(robot.camera_pose(q_capture).homogeneous, dtype=float)
-    exact = (ik_settings or IKSettings()).model_copy(
-        update={"allow_roll_flip": False, "approach_cone_deg": 0.0}
-    )
-    ik = QPInverseKinematics(robot, exact, frame=robot.spec.camera_mount.parent_frame)
+    ik = _camera_ik(robot, ik_settings)
     T_camera_parent = robot.T_parent_camera.inverse()
     taken: list[PlannedView] = []
     skipped: dict[str, str] = {}
@@ -210,6 +272,59 @@ def plan_scan(
     duration = sum(rest_to_rest(a, b, limits, dt=dt).duration for a, b in itertools.pairwise(back))
     total = sum(v.move_s for v in taken) + duration
     return ScanPlan(tuple(taken), skipped, float(total), back)
+
+
+def travel_configuration(
+    robot: Robot,
+    q_capture: np.ndarray,
+    settings: ScanSettings,
+    ik_settings: IKSettings | None = None,
+) -> np.ndarray | str:
+    """The travel configuration: the camera `arrival_back_m` behind its capture pose, or why not.
+
+    Same orientation, moved back along the capture camera's optical axis; inverse kinematics
+    as for the scan views, seeded at the capture configuration.
+    """
+    q_capture = np.asarray(q_capture, dtype=float)
+    T_view = np.asarray(robot.camera_pose(q_capture).homogeneous, dtype=float)
+    T_view[:3, 3] -= settings.arrival_back_m * T_view[:3, 2]
+    found = _reach(
+        robot,
+        _camera_ik(robot, ik_settings),
+        T_view,
+        robot.T_parent_camera.inverse(),
+        q_capture,
+        settings,
+    )
+    if isinstance(found, str):
+        return f"travel pose: {found}"
+    return found
+
+
+def plan_arrival(
+    checker: CollisionChecker,
+    q_travel: np.ndarray,
+    q_capture: np.ndarray,
+    *,
+    limits: Limits,
+    dt: float,
+    check_step_rad: float,
+) -> Arrival:
+    """The move from `q_travel` on to `q_capture`, checked with `checker` (what the arrival saw)."""
+    problem = _move_problem(checker, q_travel, q_capture, check_step_rad)
+    if problem is not None:
+        return Arrival(np.asarray(q_travel, dtype=float), problem=f"way to the capture: {problem}")
+    route = np.vstack([q_travel, q_capture]).astype(float)
+    move = rest_to_rest(route[0], route[1], limits, dt=dt).duration
+    return Arrival(route[0], route, float(move))
+
+
+def _camera_ik(robot: Robot, ik_settings: IKSettings | None) -> QPInverseKinematics:
+    """IK of the camera's parent frame, asked for the camera pose exactly."""
+    exact = (ik_settings or IKSettings()).model_copy(
+        update={"allow_roll_flip": False, "approach_cone_deg": 0.0}
+    )
+    return QPInverseKinematics(robot, exact, frame=robot.spec.camera_mount.parent_frame)
 
 
 def _reach(

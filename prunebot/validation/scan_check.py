@@ -2,12 +2,14 @@
 
 A station's scan (scan.json, `prunebot.planning.scan_views.ScanPlan.to_dict`) moves the camera
 through its views and back, along the routes the planner checked against what it knew at the capture
-(the trellis, the ground, the capture's depth surface). Here each route is replayed against the
+(the trellis, the ground, the capture's depth surface); before it the arm came from its travel
+configuration to the capture (scan.json's `arrival`, replayed first when that move was taken; the
+arm leaves the same way). Here each route is replayed against the
 scene's true vine and trellis meshes, like a plan (`ClearanceMonitor`, the validation's clearance
 settings), its joint polyline sampled every `SAMPLE_STEP_RAD` of the largest joint motion. No
 contact is allowed during a scan: nothing is being cut. A contact's `t_start`/`t_end` are fractions
-of its move (0 at its start, 1 at the view), and its `cut_id` names the move (`scan:<view>`,
-`scan:back`).
+of its move (0 at its start, 1 at the view), and its `cut_id` names the move (`scan:arrival`,
+`scan:<view>`, `scan:back`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,9 @@ from prunebot.validation.replay import ReplayWorld
 from prunebot.validation.report import ContactRecord
 from prunebot.validation.scene_input import load_scene
 from prunebot.validation.settings import ValidationSettings
+
+ARRIVAL_MOVE = "arrival"
+"""The move name (`scan:arrival`) of the arm's way from its travel to its capture configuration."""
 
 SAMPLE_STEP_RAD = np.deg2rad(0.5)
 """Largest joint motion between two replayed samples of a scan move [rad]."""
@@ -88,9 +93,12 @@ def _moves(scan_file: Path) -> list[tuple[str, np.ndarray]]:
     data = read_json(scan_file, what="scan plan", error=PlanFolderError)
     try:
         moves = [(str(v["name"]), np.asarray(v["route"], dtype=float)) for v in data["views"]]
+        arrival = data.get("arrival") or {}
+        if arrival.get("route") is not None:
+            moves.insert(0, (ARRIVAL_MOVE, np.asarray(arrival["route"], dtype=float)))
         if data.get("return_route") is not None:
             moves.append(("back", np.asarray(data["return_route"], dtype=float)))
-    except (KeyError, TypeError, ValueError) as exc:
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:
         raise PlanFolderError(f"{scan_file}: malformed scan plan ({exc})") from exc
     for name, route in moves:
         if route.ndim != 2 or len(route) < 2 or not np.all(np.isfinite(route)):
@@ -108,4 +116,6 @@ def _densified(route: np.ndarray) -> np.ndarray:
 
 def _move_words(cut_id: str | None) -> str:
     name = (cut_id or "scan:?").removeprefix("scan:")
+    if name == ARRIVAL_MOVE:
+        return "from the travel pose to the capture"
     return "back to the capture" if name == "back" else f"to {name}"

@@ -158,3 +158,6 @@ planning:
       # tilt_deg: 30.0}, {name: tilt-up, tilt_deg: 35.0}, ... in a ring round the capture.
     aim_distance_m: 0.45         # [m] every view looks at this point of the capture's optical axis
     position_tolerance_m: 0.002  # [m] a view's camera pose reached within this
+    arrival_back_m: 0.15         # [m] the arm arrives with the camera this far back along the capture's
+                                 #   axis, looks, and moves on to the capture only where that is free
+                                 #   (else it captures from there); 0: it arrives at the capture

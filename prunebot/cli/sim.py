@@ -121,6 +121,10 @@ def generate_command(
         f"({sum(c.visible for c in cuts)} visible){views}; "
         f"{time.perf_counter() - start:.1f} s -> {out}"
     )
+    arrival = plan.arrival
+    if arrival is not None and arrival.problem is not None:
+        where = "the travel pose" if arrival.blocked else "the capture pose, unchecked"
+        Console().print(f"  arrival: {arrival.problem}; captured from {where}")
     for name, reason in plan.skipped.items():
         Console().print(f"  scan view {name} left out: {reason}")
 

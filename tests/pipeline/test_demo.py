@@ -19,6 +19,7 @@ from prunebot.pipeline.demo import (
     sim_row_description,
 )
 from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.scan_views import ARRIVAL_VIEW
 from prunebot.progress import no_progress
 from prunebot.resources import config_dir
 from prunebot.robot.model import Robot
@@ -105,11 +106,14 @@ def test_the_demo_scans_each_station_and_plans_with_the_views(single_view: DemoR
     assert station["scan_views"] == len(taken)
     assert summary["scan_time_s"] == pytest.approx(scan["scan_time_s"])
     assert f"({len(taken)} views)" in single_view.printed
+    # The arm came from its travel pose to the capture; the arrival view is one more view.
+    assert scan["arrival"]["route"] is not None
+    assert (out / "scene" / "views" / ARRIVAL_VIEW / "depth.npy").is_file()
     plan = json.loads((out / "plan" / "plan.json").read_text())
-    assert any(f"from {len(taken)} further view" in note for note in plan["notes"])
+    assert any(f"from {len(taken) + 1} further view" in note for note in plan["notes"])
     # The scan's moves were replayed against the true scene; a contact would fail the station.
     checked = json.loads((out / "validation" / "scan_report.json").read_text())
-    assert checked["moves"][: len(taken)] == taken
+    assert checked["moves"][: len(taken) + 1] == ["arrival", *taken]
     contact_lines = [e for e in summary["errors"] if e.startswith("scan: contact")]
     assert len(contact_lines) == len(checked["contacts"])
     assert checked["passed"] == (not contact_lines)

@@ -11,11 +11,14 @@ from prunebot.camera import CameraModel
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.scan_views import (
+    ARRIVAL_VIEW,
     PlannedView,
     ScanPlan,
     ScanSettings,
     ScanView,
+    plan_arrival,
     plan_scan,
+    travel_configuration,
     view_camera_pose,
 )
 from prunebot.planning.timing import Limits
@@ -125,6 +128,8 @@ def test_view_names_must_be_folder_names_and_differ() -> None:
         ScanView(name="../up")
     with pytest.raises(ValueError, match="must differ"):
         ScanSettings(views=[ScanView(name="up"), ScanView(name="up", up_m=0.1)])
+    with pytest.raises(ValueError, match="arrival view"):
+        ScanSettings(views=[ScanView(name=ARRIVAL_VIEW, up_m=0.1)])
 
 
 def test_what_the_capture_saw_blocks_the_scan_moves(ur5: Robot, q_capture: np.ndarray) -> None:
@@ -177,3 +182,53 @@ def test_what_a_view_saw_blocks_the_moves_after_it(ur5: Robot, q_capture: np.nda
     # Without what the view saw the same move is free.
     blind = _scan(ur5, q_capture, ScanSettings(views=views), VineObstacles())
     assert [v.name for v in blind.views] == ["left", "up"]
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_the_travel_pose_holds_the_camera_back_along_its_axis(name: str) -> None:
+    robot = Robot.load(name)
+    sim = load_settings(SimSettings)
+    q = np.asarray(sim.camera.capture_q[robot.spec.name], dtype=float)
+    q_travel = travel_configuration(robot, q, ScanSettings(arrival_back_m=0.15))
+    assert not isinstance(q_travel, str)
+    T_capture = np.asarray(robot.camera_pose(q).homogeneous)
+    T_travel = np.asarray(robot.camera_pose(q_travel).homogeneous)
+    assert np.allclose(T_travel[:3, 3], T_capture[:3, 3] - 0.15 * T_capture[:3, 2], atol=2e-3)
+    assert np.allclose(T_travel[:3, :3], T_capture[:3, :3], atol=1e-3)
+
+
+def test_the_way_on_to_the_capture_is_checked_against_what_the_arrival_saw(
+    ur5: Robot, q_capture: np.ndarray
+) -> None:
+    q_travel = travel_configuration(ur5, q_capture, ScanSettings())
+    assert not isinstance(q_travel, str)
+    limits = Limits.of(ur5.limits)
+    free = plan_arrival(
+        CollisionChecker(ur5, VineObstacles()),
+        q_travel,
+        q_capture,
+        limits=limits,
+        dt=DT,
+        check_step_rad=STEP,
+    )
+    assert free.route is not None and free.problem is None and not free.blocked
+    assert np.array_equal(free.route, np.vstack([q_travel, q_capture])) and free.move_s > 0.0
+    # A cane where the shear stands at the capture, seen by the arrival view.
+    tcp = np.asarray(ur5.tcp_pose(q_capture).homogeneous)[:3, 3]
+    cane = box_piece(tcp, np.array([0.01, 0.3, 0.01]), name="arrival surface")
+    blocked = plan_arrival(
+        CollisionChecker(ur5, VineObstacles((cane,))),
+        q_travel,
+        q_capture,
+        limits=limits,
+        dt=DT,
+        check_step_rad=STEP,
+    )
+    assert blocked.blocked and blocked.route is None and blocked.move_s == 0.0
+    assert blocked.problem is not None and "arrival surface" in blocked.problem
+    # The arrival's move, there and back, is part of the scan's time.
+    scan = ScanPlan((), scan_time_s=1.0).with_arrival(free)
+    assert scan.scan_time_s == pytest.approx(1.0 + 2.0 * free.move_s)
+    saved = scan.to_dict()["arrival"]
+    assert isinstance(saved, dict) and saved["route"] == free.route.tolist()
+    assert ScanPlan(()).with_arrival(None).to_dict()["arrival"] is None

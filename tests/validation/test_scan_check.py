@@ -61,3 +61,25 @@ def test_a_malformed_scan_plan_is_refused(
     bad.write_text(json.dumps({"views": [{"name": "left"}]}))
     with pytest.raises(PlanFolderError, match="malformed scan plan"):
         check_scan(bad, scene_dir, settings)
+
+
+def test_the_arrival_is_replayed_first(
+    scene_dir: Path, clean_plan_dir: Path, settings: ValidationSettings, tmp_path: Path
+) -> None:
+    q = SimScene.load(scene_dir).q_capture
+    plan = json.loads((clean_plan_dir / "plan.json").read_text())
+    q_cut = np.asarray(plan["cuts"][0]["candidate"]["q_cut"])
+    nudged = q + np.array([0.05, 0.0, 0.0, 0.0, 0.0, 0.0])
+    scan = _scan_file(tmp_path / "scan.json", {"left": [q, nudged]}, [nudged, q])
+    data = json.loads(scan.read_text())
+    # An arm that came to the capture through the cut's cane.
+    data["arrival"] = {"q_travel": q_cut.tolist(), "route": [q_cut.tolist(), q.tolist()]}
+    scan.write_text(json.dumps(data))
+    checked = check_scan(scan, scene_dir, settings)
+    assert checked.moves == ["arrival", "left", "back"]
+    assert {c.cut_id for c in checked.contacts} == {"scan:arrival"}
+    assert all("from the travel pose to the capture" in r for r in checked.reasons())
+    # A blocked arrival took no move: nothing to replay.
+    data["arrival"]["route"] = None
+    scan.write_text(json.dumps(data))
+    assert check_scan(scan, scene_dir, settings).moves == ["left", "back"]

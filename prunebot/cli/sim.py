@@ -123,8 +123,10 @@ def generate_command(
     )
     arrival = plan.arrival
     if arrival is not None and arrival.problem is not None:
-        where = "the travel pose" if arrival.blocked else "the capture pose, unchecked"
-        Console().print(f"  arrival: {arrival.problem}; captured from {where}")
+        then = (
+            "captured from the travel pose" if arrival.blocked else "came straight to the capture"
+        )
+        Console().print(f"  arrival: {arrival.problem}; {then}")
     for name, reason in plan.skipped.items():
         Console().print(f"  scan view {name} left out: {reason}")
 

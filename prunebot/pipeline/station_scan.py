@@ -5,19 +5,21 @@
 1. it renders the capture (`prunebot.sim.generate.simulate`) at the capture configuration;
 2. the arrival (`planning.scan.arrival_back_m`, `prunebot.planning.scan_views`): the arm comes
    to the station in its travel configuration, the camera that far back along the capture's
-   axis, and takes the arrival view there (views/arrival/). The move on to the capture
-   configuration is checked against what is known then: the simulated row's trellis as a
-   grower measures it once (`sim_row_description`), the ground, and the surface the arrival
-   view's depth image saw (`depth_surface_obstacles`, 1 cm cells). When that move is not free
-   the capture is rendered again from the travel configuration, the arrival view is dropped
-   and the scene's capture configuration is the travel configuration;
+   axis, and takes the arrival view there (rendered before the scan views, written to
+   arrival/ beside the capture, not one of the scene's views: perception does not use it).
+   The move on to the capture configuration is checked against what is known then: the
+   simulated row's trellis as a grower measures it once (`sim_row_description`), the ground,
+   and the surface the arrival view's depth image saw (`depth_surface_obstacles`, 1 cm
+   cells). When that move is not free the capture is rendered again from the travel
+   configuration, the arrival view is dropped and the scene's capture configuration is the
+   travel configuration;
 3. it plans the scan views of `planning.scan` from the capture configuration
    (`plan_station_scan`: `prunebot.planning.scan_views.plan_scan` against the trellis, the
    ground and the surfaces of the capture and the arrival view), renders each view as soon as
    it is reached (`with_views`), so that the moves after it are checked against its surface
    too;
-4. it writes the scene folder with views/<name>/ and scan.json (`SCAN_FILE`, the arrival and
-   the scan plan).
+4. it writes the scene folder with views/<name>/, arrival/ and scan.json (`SCAN_FILE`, the
+   arrival and the scan plan).
 A fixed camera cannot move: it takes neither, and neither does a call with `scan` off. With
 `arrival_back_m` 0 and no `planning.scan` views no scan.json is written.
 """
@@ -71,7 +73,7 @@ def simulate_station(
 ) -> tuple[SimCapture, ScanPlan]:
     """Arrive, plan the scan, render the capture and its views, write `scene_dir` (module doc)."""
     # PyBullet: imported where a vine is simulated.
-    from prunebot.sim.generate import simulate, write_scene
+    from prunebot.sim.generate import simulate, write_scene, write_view
 
     plan = ScanPlan(())
     eye_in_hand = scan and sim.camera.mount == "eye_in_hand"
@@ -97,8 +99,12 @@ def simulate_station(
     finally:
         if capture.world is not None:
             capture.world.close()
-    capture = dataclasses.replace(capture, world=None)
+    arrival_view = next((v for v in capture.views if v.name == ARRIVAL_VIEW), None)
+    scan_views = tuple(v for v in capture.views if v.name != ARRIVAL_VIEW)
+    capture = dataclasses.replace(capture, world=None, views=scan_views)
     write_scene(capture, sim, scene_dir)
+    if arrival_view is not None:
+        write_view(arrival_view, scene_dir / ARRIVAL_VIEW)
     if eye_in_hand and (scanning or plan.arrival is not None):
         write_json(scene_dir / SCAN_FILE, plan.to_dict(), indent=2, end="\n")
     return capture, plan
@@ -128,8 +134,6 @@ def _arrive(
     )
     if arrival.route is not None:
         return arrived, sim, arrival
-    if capture.world is not None:
-        capture.world.close()
     camera = sim.camera.model_copy(
         update={"capture_q": {**sim.camera.capture_q, robot.spec.name: tuple(map(float, q_travel))}}
     )
@@ -137,6 +141,8 @@ def _arrive(
     recaptured = simulate(
         at_travel, seed=seed, robot=robot, robot_dir=robot.spec_dir, keep_world=True
     )
+    if capture.world is not None:
+        capture.world.close()
     return recaptured, at_travel, arrival
 
 

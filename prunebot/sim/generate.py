@@ -370,13 +370,13 @@ def write_scene(capture: SimCapture, settings: SimSettings, out: Path) -> list[P
     capture.camera.save_yaml(out / "camera.yaml")
     written.append(out / "camera.yaml")
     for view in capture.views:
-        written += _write_view(view, out / "views" / view.name)
+        written += write_view(view, out / "views" / view.name)
     logger.info("wrote %d files to %s", len(written), out)
     return written
 
 
-def _write_view(view: SimView, folder: Path) -> list[Path]:
-    """A scan view's image files (see the module docstring)."""
+def write_view(view: SimView, folder: Path) -> list[Path]:
+    """A view's image files in `folder` (see the module docstring); returns the files written."""
     folder.mkdir(parents=True, exist_ok=True)
     _write_json(
         folder / "instances.json", segmentation_to_coco_dataset(view.segmentation, image_id=1)

@@ -164,7 +164,8 @@ def test_generate_with_the_scan_views_then_plan_with_them(
     scene = json.loads((out / "scene.json").read_text())
     # The arm came to the capture from its travel pose and looked there first.
     assert scan["arrival"]["route"] is not None
-    assert [v["name"] for v in scene["views"]] == [ARRIVAL_VIEW, *taken]
+    assert (out / ARRIVAL_VIEW / "rgb.png").is_file()
+    assert [v["name"] for v in scene["views"]] == taken
     for name in taken:
         camera = CameraModel.load_yaml(out / "views" / name / "camera.yaml")
         assert np.allclose(camera.T_base_camera, scan["views"][taken.index(name)]["T_base_camera"])
@@ -173,7 +174,7 @@ def test_generate_with_the_scan_views_then_plan_with_them(
     argv = ["plan", "--scene", str(out), "--obstacles", "perceived", "--out", str(plan_dir)]
     assert run(argv) == 0
     notes = json.loads((plan_dir / "plan.json").read_text())["notes"]
-    assert any(f"obstacles from {len(taken) + 1} further view" in n for n in notes)
+    assert any(f"obstacles from {len(taken)} further view" in n for n in notes)
     plain = tmp_path / "plain"
     assert (
         run(["sim", "generate", "--seed", "4", "--out", str(plain), "--config", str(small_config)])

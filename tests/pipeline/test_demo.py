@@ -106,11 +106,11 @@ def test_the_demo_scans_each_station_and_plans_with_the_views(single_view: DemoR
     assert station["scan_views"] == len(taken)
     assert summary["scan_time_s"] == pytest.approx(scan["scan_time_s"])
     assert f"({len(taken)} views)" in single_view.printed
-    # The arm came from its travel pose to the capture; the arrival view is one more view.
+    # The arm came from its travel pose to the capture, looking there first.
     assert scan["arrival"]["route"] is not None
-    assert (out / "scene" / "views" / ARRIVAL_VIEW / "depth.npy").is_file()
+    assert (out / "scene" / ARRIVAL_VIEW / "depth.npy").is_file()
     plan = json.loads((out / "plan" / "plan.json").read_text())
-    assert any(f"from {len(taken) + 1} further view" in note for note in plan["notes"])
+    assert any(f"from {len(taken)} further view" in note for note in plan["notes"])
     # The scan's moves were replayed against the true scene; a contact would fail the station.
     checked = json.loads((out / "validation" / "scan_report.json").read_text())
     assert checked["moves"][: len(taken) + 1] == ["arrival", *taken]

@@ -38,8 +38,12 @@ def test_the_arm_arrives_looks_and_moves_on_to_the_capture(ur5: Robot, tmp_path:
     back = T_capture[:3, 3] - T_travel[:3, 3]
     assert np.allclose(back, planning.scan.arrival_back_m * T_capture[:3, 2], atol=2e-3)
     assert np.allclose(T_travel[:3, :3], T_capture[:3, :3], atol=1e-3)
-    # The arrival view is a view of the scene; the move there and back is the scan's time.
-    assert [v.name for v in SimScene.load(tmp_path).views] == [ARRIVAL_VIEW]
+    # The arrival view is kept beside the capture, not among the scene's views; the move there
+    # and back is the scan's time.
+    assert SimScene.load(tmp_path).views == ()
+    arrived = CameraModel.load_yaml(tmp_path / ARRIVAL_VIEW / "camera.yaml")
+    assert np.allclose(arrived.T_base_camera, T_travel)
+    assert (tmp_path / ARRIVAL_VIEW / "depth.npy").is_file()
     saved = json.loads((tmp_path / SCAN_FILE).read_text())
     assert saved["arrival"]["route"] == arrival.route.tolist() and saved["views"] == []
     assert plan.scan_time_s == 2.0 * arrival.move_s > 0.0
@@ -68,6 +72,7 @@ def test_a_blocked_way_to_the_capture_captures_from_the_travel_pose(
         camera.T_base_camera, np.asarray(ur5.camera_pose(arrival.q_travel).homogeneous)
     )
     assert scene.views == () and plan.scan_time_s == 0.0
+    assert not (tmp_path / ARRIVAL_VIEW).exists()
     assert json.loads((tmp_path / SCAN_FILE).read_text())["arrival"]["route"] is None
 
 

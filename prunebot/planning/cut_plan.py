@@ -54,7 +54,9 @@ class PlanStatistics:
         naive_cost: the same for the naive left-to-right order, first candidates.
         optimal_cost: the exact optimum (Held-Karp) when the cut count allows; else None.
         transit_methods: how many transits were straight / RRT.
-        replans: cuts dropped by the safety gate.
+        replans: cuts dropped by the safety gate (or a failed transit), every candidate tried.
+        candidate_retries: plans made again with a cut's next candidate after its candidate
+            failed the gate or a transit.
         collision_checks: configurations checked.
 
     """
@@ -69,6 +71,7 @@ class PlanStatistics:
     transit_methods: dict[str, int]
     replans: int
     collision_checks: int
+    candidate_retries: int = 0
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,7 @@ class CutPlan:
                 "optimal_cost": stats.optimal_cost,
                 "transit_methods": stats.transit_methods,
                 "replans": stats.replans,
+                "candidate_retries": stats.candidate_retries,
                 "collision_checks": stats.collision_checks,
             },
             "notes": self.notes,

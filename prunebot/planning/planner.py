@@ -3,9 +3,10 @@
 Stages: candidates (IK branches, approach lines, collision checks per target), dominance (cuts
 whose wood a lower cut removes are skipped), ordering (ruckig transit times between pre-cut
 states), transits (straight or RRTConnect), timing (ruckig / toppra) and the safety gate. When the
-gate or a transit fails for a cut, that cut is dropped with the reason and the plan is made again
-without it (at most `gate.max_replans` times); a plan that still fails raises `PlanningError`, so
-no unchecked trajectory is ever returned.
+gate or a transit fails for a cut, the plan is made again with that cut's next candidate (its
+other ways to be cut, best first); a cut whose candidates all failed is dropped with the reason
+(at most `gate.max_replans` cuts), and a plan that still fails raises `PlanningError`, so no
+unchecked trajectory is ever returned.
 """
 
 from __future__ import annotations
@@ -91,19 +92,36 @@ def plan_cuts(
     reachable = _candidates(context, targets, skipped, progress)
     skipped = _prefer_dominance(targets, reachable, skipped)
     policy = order_policy or settings.ordering.policy
-    replans = 0
+    replans = retries = 0
     while True:
         plan = _attempt(context, reachable, skipped, policy, progress)
         cut_id, reason = plan.failure
         if cut_id is None:
             break
-        if replans >= settings.gate.max_replans or cut_id not in reachable:
+        if cut_id not in reachable:
+            raise PlanningError(f"the plan does not pass the safety gate: {reason}")
+        others = _other_candidates(reachable[cut_id], plan)
+        if others is not None:
+            logger.info("cut %s: trying its next candidate (%s)", cut_id, reason)
+            reachable = {**reachable, cut_id: others}
+            retries += 1
+            continue
+        if replans >= settings.gate.max_replans:
             raise PlanningError(f"the plan does not pass the safety gate: {reason}")
         logger.info("dropping cut %s: %s", cut_id, reason)
         skipped.append(SkippedCut(cut_id, reason))
         reachable = {k: v for k, v in reachable.items() if k != cut_id}
         replans += 1
-    return _finish(context, plan, skipped, replans, started, targets)
+    return _finish(context, plan, skipped, replans, retries, started, targets)
+
+
+def _other_candidates(found: TargetCandidates, attempt: _Attempt) -> TargetCandidates | None:
+    """The target's candidates without the one `attempt` failed with; None when none is left."""
+    used = [c for tc, c in attempt.cuts if tc.target.id == found.target.id]
+    left = [c for c in found.candidates if not any(c is u for u in used)]
+    if not left or len(left) == len(found.candidates):
+        return None
+    return dataclasses.replace(found, candidates=left)
 
 
 @dataclass
@@ -456,6 +474,7 @@ def _finish(
     plan: _Attempt,
     skipped: list[SkippedCut],
     replans: int,
+    retries: int,
     started: float,
     targets: Sequence[CutTarget],
 ) -> CutPlan:
@@ -477,6 +496,7 @@ def _finish(
         optimal_cost=plan.optimal_cost,
         transit_methods=dict(plan.transit_methods),
         replans=replans,
+        candidate_retries=retries,
         collision_checks=context.checker.checks,
     )
     gate = plan.gate

@@ -228,7 +228,9 @@ class GateSettings(Settings):
         default=0.02, description="Relative slack on the finite-difference jerk."
     )
     continuity_tolerance: Tolerance = Field(default=1e-6, description="Joint jump [rad, rad/s].")
-    max_replans: int = Field(default=5, ge=0, description="Cuts dropped before the plan fails.")
+    max_replans: int = Field(
+        default=5, ge=0, description="Cuts dropped (every candidate failed) before the plan fails."
+    )
 
 
 class OrderingSettings(Settings):

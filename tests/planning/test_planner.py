@@ -4,8 +4,10 @@ import pytest
 
 from prunebot.errors import InvalidInputError
 from prunebot.formats.targets import CutTarget
+from prunebot.planning import planner as planner_module
 from prunebot.planning.cut_plan import CutPlan
 from prunebot.planning.planner import plan_cuts
+from prunebot.planning.transit import TransitPath
 from prunebot.planning.vine_obstacles import VineObstacles
 from prunebot.robot.model import Robot
 from prunebot.sim.capsule_vine import SyntheticVine
@@ -55,3 +57,37 @@ def test_start_in_collision_is_misuse(ur5: Robot) -> None:
     obstacles = VineObstacles((box_piece(p, np.array([0.1, 0.1, 0.1]), name="b"),))
     with pytest.raises(InvalidInputError, match="start configuration"):
         plan_cuts([], ur5, obstacles)
+
+
+def test_a_cut_whose_candidate_cannot_be_reached_is_planned_with_its_next_one(
+    ur5: Robot,
+    small_obstacles: VineObstacles,
+    small_vine: SyntheticVine,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    target = small_vine.targets[0]
+    first = plan_cuts([target], ur5, small_obstacles)
+    (cut,) = first.cuts
+    refused = {"first": True, "any": False}
+    transit = planner_module._transit
+
+    def no_way_to(context: object, q_from: np.ndarray, q_to: np.ndarray) -> TransitPath:
+        to_first = np.array_equal(q_to, cut.candidate.q_precut)
+        to_start = np.array_equal(q_to, ur5.q_home)
+        if (refused["first"] and to_first) or (refused["any"] and not to_start):
+            return TransitPath("none", np.empty((0, ur5.nq)), "no path (refused)")
+        return transit(context, q_from, q_to)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(planner_module, "_transit", no_way_to)
+    retried = plan_cuts([target], ur5, small_obstacles)
+    (again,) = retried.cuts
+    assert not np.array_equal(again.candidate.q_precut, cut.candidate.q_precut)
+    assert retried.statistics.candidate_retries == 1 and retried.statistics.replans == 0
+    assert retried.gate.passed and retried.skipped == []
+    # A cut none of whose candidates can be reached is dropped with the reason.
+    refused["any"] = True
+    dropped = plan_cuts([target], ur5, small_obstacles)
+    assert dropped.cuts == [] and dropped.statistics.replans == 1
+    assert dropped.statistics.candidate_retries >= 1
+    (skipped,) = dropped.skipped
+    assert skipped.reason.startswith("no transit to the pre-cut pose: no path (refused)")

@@ -88,6 +88,8 @@ planning:
     short_internodes: uncertain  # such a cut: uncertain (not planned) or recount (merge the node,
                                  #   move the cut up; 10 seeds: perfect 91 -> 100 done, wrong 5 -> 5,
                                  #   degraded 45 -> 48 done but wrong 11 -> 15, so not the default)
+    nodes_inside_internode: uncertain  # a cut whose internode holds another node of its cane along
+                                 #   its centre line (counted out of order): uncertain or ignore
     region:                      # where along the internode a cut is valid (internode_region.py)
       bud_clearance_m: 0.01      # [m] the valid interval starts this far above the kept node
       upper_clearance_m: 0.005   # [m] ... and ends this far below the next node

@@ -27,7 +27,10 @@ For each pruning point:
   `region_notes` says why.
 A point without usable depth (NaN, zero, out of range, off the image) is reported with its reason,
 and so is a cut whose counted nodes are spaced closer than nodes grow (`min_internode_m`, see
-`prunebot.localisation.node_spacing`): "uncertain: ...", no target rather than a guess.
+`prunebot.localisation.node_spacing`), and one whose internode holds another node of its cane
+along the cane's traced centre line (`nodes_inside_internode: uncertain`, the default: the nodes
+were counted out of order, by their distance from a misplaced base, and the cut would fall on
+that node): "uncertain: ...", no target rather than a guess.
 """
 
 from __future__ import annotations
@@ -72,6 +75,10 @@ logger = logging.getLogger(__name__)
 
 XY = tuple[float, float]
 
+NODE_OFF_LINE_PX = 3.0
+"""How far beyond its own thickness a node's centre may lie from its cane's centre line [px] and
+still count as on it (`nodes_inside_internode`)."""
+
 
 class LocalisationSettings(Settings):
     """How pruning points become cut poses (see the module docstring)."""
@@ -101,6 +108,11 @@ class LocalisationSettings(Settings):
         default="uncertain",
         description="Such a cut is left out as uncertain, or counted again with the too-close "
         "nodes merged (the cut moves up).",
+    )
+    nodes_inside_internode: Literal["uncertain", "ignore"] = Field(
+        default="uncertain",
+        description="A cut whose internode holds another node of its cane along the cane's "
+        "centre line (the nodes were counted out of order) is left out as uncertain, or planned.",
     )
     region: CutRegionSettings = CutRegionSettings()
     without_region: Literal["uncertain", "point"] = Field(
@@ -289,6 +301,12 @@ class _Localiser:
                 return LocalisationFailure(point.id, point.cane_id, point.xy, str(sample.reason))
             depth = sample.depth_m
             radius = self.radius_m(cane, point.xy, depth)
+        if self.settings.nodes_inside_internode == "uncertain":
+            inside = self.node_inside_internode(point, cane, depth)
+            if inside is not None:
+                return LocalisationFailure(
+                    point.id, point.cane_id, point.xy, f"uncertain: {inside}"
+                )
         p_camera = self.centreline_camera(point.xy, depth, radius)
         tangent_camera, source = self.tangent_camera(point, cane, p_camera, radius)
         p_base = self.camera.camera_to_base(p_camera)[0]
@@ -339,6 +357,40 @@ class _Localiser:
             if other.index_along_cane == index:
                 return other
         return "the recount runs past the cane's last seen node"
+
+    def node_inside_internode(
+        self, point: PruningPoint, cane: PlantItem, depth: float
+    ) -> str | None:
+        """Why another node of `cane` lies inside the cut's internode, or None.
+
+        The cane's nodes are counted in the order of their distance from its base; along its
+        traced centre line a node must not fall between the two points the cut lies between
+        (its centre projected onto the line more than half its thickness inside both, and
+        within its thickness plus `NODE_OFF_LINE_PX` of the line). One that does was counted
+        out of order (a base placed between two canes' bases, a cane lying along its parent):
+        the cut would fall on it.
+        """
+        line = self.centre_line_px(cane, depth)
+        if len(line) < 2:
+            return None
+        p1, p2 = point.between
+        lower, upper = (arc_position_px(line, end.xy)[0] for end in (p1, p2))
+        for child_id in cane.children_ids:
+            node = self.graph.item(child_id)
+            if node.category is not Category.NODE or child_id in (p1.item_id, p2.item_id):
+                continue
+            arc, foot = arc_position_px(line, node.center_xy)
+            off_line = math.dist(node.center_xy, foot)
+            half = 0.5 * node.thickness_px
+            if (
+                off_line <= node.thickness_px + NODE_OFF_LINE_PX
+                and lower + half < arc < upper - half
+            ):
+                return (
+                    f"node {child_id} of the cane lies inside the cut's internode along its "
+                    f"centre line ({arc - lower:.0f} px above the kept point): counted out of order"
+                )
+        return None
 
     def internodes(self, cane: PlantItem, depth: float, radius: float) -> list[Internode]:
         """The cane's node-to-node internodes above the basal one, measured in 3-D.

@@ -20,6 +20,7 @@ from prunebot.localisation.localise import Localisation, LocalisationSettings, l
 from prunebot.localisation.mask_depth import DepthSamplingSettings, mask_depth
 from prunebot.perception.coco import load_coco
 from prunebot.perception.perceive import PerceptionResult, perceive
+from prunebot.perception.pruning_points import PathPointKind, PruningPoint
 from prunebot.perception.segmentation import CroppedMask
 
 
@@ -271,3 +272,43 @@ def test_depth_files_in_metres_and_millimetres_agree(tmp_path: Path) -> None:
     cv2.imwrite(str(tmp_path / "rgb.png"), np.zeros((2, 2, 3), dtype=np.uint8))
     with pytest.raises(DepthImageError, match="16-bit"):
         load_depth(tmp_path / "rgb.png")
+
+
+def test_a_cut_whose_internode_holds_another_node_of_its_cane_is_uncertain(
+    perceived: tuple[PerceptionResult, CameraModel, np.ndarray],
+) -> None:
+    result, camera, depth = perceived
+    points = list(result.selection.points)
+    plain = localise(points, result.graph, depth, camera)
+    localised = {t.id for t in plain.targets}
+
+    def nodes_between(p: PruningPoint) -> bool:
+        return all(end.kind is PathPointKind.NODE for end in p.between)
+
+    # A localised cut whose next node is followed by another: let it run past that node, as a
+    # count out of order would.
+    pairs = [
+        (p, q)
+        for p in points
+        if p.selected and f"pp{p.id}" in localised and nodes_between(p)
+        for q in points
+        if q.cane_id == p.cane_id
+        and q.index_along_cane == p.index_along_cane + 1
+        and nodes_between(q)
+    ]
+    cut, above = pairs[0]
+    skipped = cut.between[1]
+    longer = [
+        replace(p, between=(cut.between[0], above.between[1])) if p is cut else p for p in points
+    ]
+    doubted = localise(longer, result.graph, depth, camera)
+    reasons = {f.point_id: f.reason for f in doubted.failures}
+    assert reasons[cut.id].startswith(
+        f"uncertain: node {skipped.item_id} of the cane lies inside the cut's internode"
+    )
+    ignored = localise(
+        longer, result.graph, depth, camera, LocalisationSettings(nodes_inside_internode="ignore")
+    )
+    assert cut.id not in {f.point_id for f in ignored.failures}
+    # The vine as perceived has no such cut.
+    assert not any("inside the cut's internode" in f.reason for f in plain.failures)

@@ -88,17 +88,25 @@ class Throat:
     thickness_m: float = 0.004
     depth_m: tuple[float, float] = (-0.015, 0.025)
 
-    def is_entered_by(self, points_tcp: np.ndarray, radii_m: np.ndarray) -> bool:
-        """Whether a centre line (TCP frame, (K, 3)) of these radii (K,) enters the throat."""
+    def is_crossed_by(self, points_tcp: np.ndarray, radii_m: np.ndarray) -> bool:
+        """Whether a centre line (TCP frame, (K, 3)) of these radii (K,) is cut by a closing.
+
+        It must cross the blade plane inside the throat's rectangle: between two of its points,
+        where y changes sign, within the opening and the depth (each grown by the radius there).
+        A line that only comes near the plane, or crosses it beyond its last point, is not cut.
+        """
+        y = points_tcp[:, 1]
         z0, z1 = self.depth_m
-        x, y, z = np.abs(points_tcp[:, 0]), np.abs(points_tcp[:, 1]), points_tcp[:, 2]
-        inside = (
-            (x <= self.opening_m / 2.0 + radii_m)
-            & (y <= self.thickness_m / 2.0 + radii_m)
-            & (z >= z0 - radii_m)
-            & (z <= z1 + radii_m)
-        )
-        return bool(np.any(inside))
+        for k in np.flatnonzero(y[:-1] * y[1:] <= 0.0):
+            span = y[k] - y[k + 1]
+            t = 0.5 if span == 0.0 else float(y[k] / span)
+            crossing = points_tcp[k] + t * (points_tcp[k + 1] - points_tcp[k])
+            radius = float(radii_m[k] + t * (radii_m[k + 1] - radii_m[k]))
+            if abs(crossing[0]) <= self.opening_m / 2.0 + radius and (
+                z0 - radius <= crossing[2] <= z1 + radius
+            ):
+                return True
+        return False
 
     def box(self) -> tuple[coal.Box, np.ndarray]:
         """The coal box and its centre in the TCP frame [m], shape (3,)."""

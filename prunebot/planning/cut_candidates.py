@@ -229,12 +229,13 @@ class CandidateGenerator:
         """Prepare the IK solver; `check_step` [rad] is the dense collision-check step.
 
         `targets` are all the plan's cuts: a cane caught in the throat inside the valid
-        interval of its own cut is cut correctly too, and does not block a sample.
+        interval of its own cut, `region_end_margin_m` clear of its ends as the search keeps
+        its own cuts, is cut correctly too, and does not block a sample.
         """
         self.robot = robot
         self._stretches: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
         for other in targets:
-            stretch = _valid_stretch(other.cut_region)
+            stretch = _valid_stretch(other.cut_region, settings.region_end_margin_m)
             if other.cane_id is not None and stretch is not None:
                 self._stretches.setdefault(other.cane_id, []).append(stretch)
         self.checker = checker
@@ -377,17 +378,19 @@ class CandidateGenerator:
         return clear
 
     def _cut_too(self, contact: Contact, target: CutTarget, T_base_cut: pin.SE3) -> bool:
-        """Whether `contact` in the throat is another target's cane inside that target's region.
+        """Whether `contact` in the throat is another target's cane cut inside that target's region.
 
         Two canes of one spur side by side may both be cut by one closing, each inside its own
-        valid interval: both cuts are then correct.
+        valid interval: both cuts are then correct. The other cane must cross the blade plane
+        within the throat at a point of its valid interval `region_end_margin_m` clear of the
+        interval's ends (the margin the search keeps for its own cuts).
         """
         cane = contact.other_cane_id
         if cane is None or cane == target.cane_id:
             return False
         for points, radii in self._stretches.get(cane, ()):
             points_tcp = (points - T_base_cut.translation) @ T_base_cut.rotation
-            if self.checker.throat.is_entered_by(points_tcp, radii):
+            if self.checker.throat.is_crossed_by(points_tcp, radii):
                 return True
         return False
 
@@ -496,12 +499,14 @@ def _proven_reason(reason: str | None) -> str:
     return "out of reach"
 
 
-def _valid_stretch(region: CutRegion) -> tuple[np.ndarray, np.ndarray] | None:
+def _valid_stretch(region: CutRegion, margin_m: float) -> tuple[np.ndarray, np.ndarray] | None:
     """Points [m] (K, 3) `_STRETCH_STEP_M` apart along a region's valid interval and radii (K,).
 
-    None for a region of zero length.
+    The interval is taken `margin_m` inside its ends. None for a region of zero length, or one
+    the margins leave empty.
     """
     lo, hi = region.interval_m
+    lo, hi = lo + margin_m, hi - margin_m
     if hi <= lo:
         return None
     s = np.linspace(lo, hi, max(2, int(np.ceil((hi - lo) / _STRETCH_STEP_M)) + 1))

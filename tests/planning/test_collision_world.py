@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from prunebot.errors import ObstacleFileError
-from prunebot.planning.collision_world import CollisionChecker
+from prunebot.planning.collision_world import CollisionChecker, Throat
 from prunebot.planning.vine_obstacles import (
     VineObstacles,
     cane_pieces,
@@ -190,3 +190,16 @@ def test_a_probe_on_any_link_surface_is_a_collision(name: str) -> None:
                 robot, VineObstacles(tuple(probe)), margin=0.0, self_collision=False
             )
             assert scene.in_collision(q), f"{obj.name}: vertex {k} at {p} not seen"
+
+
+def test_a_line_is_cut_where_it_crosses_the_blade_plane_inside_the_throat() -> None:
+    throat = Throat(opening_m=0.03, thickness_m=0.004, depth_m=(-0.015, 0.025))
+    radii = np.full(2, 0.003)
+    across = np.array([[0.01, -0.02, 0.0], [0.01, 0.02, 0.0]])  # through the plane, in the mouth
+    assert throat.is_crossed_by(across, radii)
+    # Ending 3 mm short of the blade plane: near it, but not cut.
+    short = np.array([[0.01, -0.02, 0.0], [0.01, -0.003, 0.0]])
+    assert not throat.is_crossed_by(short, radii)
+    # Crossing beside the jaws (beyond the opening) or past their depth.
+    assert not throat.is_crossed_by(across + np.array([0.03, 0.0, 0.0]), radii)
+    assert not throat.is_crossed_by(across + np.array([0.0, 0.0, 0.04]), radii)

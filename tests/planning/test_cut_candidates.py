@@ -197,3 +197,8 @@ def test_a_neighbour_in_the_throat_blocks_unless_its_own_cut_is_there(ur5: Robot
     high = CutRegion(line + 0.1 * CANE_AXIS, (0.01, 0.05), 0.03, np.array([0.005]))
     elsewhere = CutTarget("cut4", cut_pose(p4, APPROACH, CANE_AXIS), cane_id="4", region=high)
     assert not search([elsewhere]).candidates
+    # Nor does a region of cane 4 that ends 2 mm above the blade plane: the closing would cross
+    # it within the margin the search keeps from a region's ends.
+    short = CutRegion(line, (0.01, 0.032), 0.02, np.array([0.005]))
+    at_end = CutTarget("cut4", cut_pose(p4, APPROACH, CANE_AXIS), cane_id="4", region=short)
+    assert not search([at_end]).candidates

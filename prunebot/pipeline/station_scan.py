@@ -214,14 +214,8 @@ def plan_station_scan(
 def _move_timing(robot: Robot, planning: PlanningSettings) -> tuple[Limits, float, float]:
     """The scan moves' limits (`planning.timing` scales), control period [s], check step [rad]."""
     timing = planning.timing
-    limits = Limits.of(
-        robot.limits,
-        velocity=timing.velocity_scale,
-        acceleration=timing.acceleration_scale,
-        jerk=timing.jerk_scale,
-    )
     step = math.radians(planning.transit.check_step_deg)
-    return limits, 1.0 / timing.rate_for(robot.name), step
+    return timing.limits(robot.limits), 1.0 / timing.rate_for(robot.name), step
 
 
 def sim_row_description(trellis: TrellisSettings) -> RowDescription:

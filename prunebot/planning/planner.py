@@ -164,12 +164,7 @@ def _context(
         attempts=t.rrt_attempts,
     )
     timing = settings.timing
-    limits = Limits.of(
-        robot.limits,
-        velocity=timing.velocity_scale,
-        acceleration=timing.acceleration_scale,
-        jerk=timing.jerk_scale,
-    )
+    limits = timing.limits(robot.limits)
     start = robot.q_home if q_start is None else robot.check_configuration(q_start)
     return _Context(
         robot=robot,

@@ -13,6 +13,8 @@ from prunebot.localisation.perceived_vine import PerceivedVineSettings
 from prunebot.localisation.view_fusion import ViewFusionSettings
 from prunebot.planning.ik import IKSettings
 from prunebot.planning.scan_views import ScanSettings
+from prunebot.planning.timing import Limits
+from prunebot.robot.model import JointLimits
 from prunebot.settings import RateHz, Settings, SpacingM, StepDeg, StepRad, TimeBudgetS, Tolerance
 
 
@@ -211,6 +213,15 @@ class TimingSettings(Settings):
     def rate_for(self, robot_name: str) -> float:
         """The controller sample rate [Hz] for `robot_name`."""
         return self.controller_rate_hz.get(robot_name, self.default_rate_hz)
+
+    def limits(self, robot_limits: JointLimits) -> Limits:
+        """The robot's joint limits times the velocity, acceleration and jerk scales."""
+        return Limits.of(
+            robot_limits,
+            velocity=self.velocity_scale,
+            acceleration=self.acceleration_scale,
+            jerk=self.jerk_scale,
+        )
 
 
 class GateSettings(Settings):

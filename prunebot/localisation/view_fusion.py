@@ -10,8 +10,10 @@ lines to the capture's obstacle description:
   exception zone of a cut still exempts its own cane);
 - each centre line of a further view is resampled every `step_m` (5 mm); a sample is
   *explained* when it lies within the two radii plus `tolerance_m` (15 mm) of a centre line
-  already kept (what the capture saw, or one added from an earlier view): the same wood seen
-  twice. What was guessed (a cane continued straight beyond the image border, a base piece)
+  already kept (what the capture saw, or one added from an earlier view), and where that line
+  passes the sample no other centre line the view saw lies nearer than the sample's own: the
+  same wood seen twice (a kept line explains the view's nearest line to it, not a second cane
+  the view saw beside it). What was guessed (a cane continued straight beyond the image border, a base piece)
   never explains what a view saw: a view that sees that wood adds it where it really is,
   beside the guess, which stays; a view's own guess is added only where no line, seen or
   guessed, explains it, and where no image (the capture or a view) saw empty the cube about it
@@ -26,8 +28,10 @@ lines to the capture's obstacle description:
 So the same cane seen from two places is one obstacle, and the target cane's duplicate never
 stands between the jaws and the cut, while wood that only a scan view saw is added. The
 tolerance covers the disagreement of two views' centre lines (depth noise, the radius estimate);
-two distinct canes closer than it are merged, which leaves the nearer one's piece as the
-obstacle.
+two distinct canes closer than it are kept apart where a view saw both (on a degraded capture
+whose mask of a neighbour merged into another cane's, the views' accurate line of it was
+otherwise explained by the target's line 17-21 mm away, and the anvil ran into it); where no
+view saw both they are merged, which leaves the nearer one's piece as the obstacle.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field
 
-from prunebot.geometry import distance_to_polyline
+from prunebot.geometry import distance_to_polyline, nearest_on_polyline
 from prunebot.localisation.node_fusion import NodeFusionSettings
 from prunebot.localisation.occupancy import EmptySpace
 from prunebot.localisation.perceived_vine import PerceivedVine, obstacle_entry
@@ -153,7 +157,13 @@ def fuse_descriptions(
             guess = bool(cane.get("guess", False))
             explaining = seen + guessed if guess else seen
             carving = empty_space if guess else None
-            for k, points in enumerate(_unexplained_runs(cane, explaining, settings, carving)):
+            rivals = [
+                line
+                for c in view.canes
+                if c is not cane and not c.get("guess") and len(line := _line(c)[0])
+            ]
+            runs = _unexplained_runs(cane, explaining, settings, carving, rivals)
+            for k, points in enumerate(runs):
                 entry = {
                     "id": f"{view.view}/{cane['id']}.{k}",
                     "radius": float(cane["radius"]),
@@ -176,8 +186,15 @@ def _unexplained_runs(
     kept: list[tuple[np.ndarray, float]],
     settings: ViewFusionSettings,
     empty_space: EmptySpace | None = None,
+    rivals: Sequence[np.ndarray] = (),
 ) -> list[np.ndarray]:
-    """The stretches of `cane` no kept line explains and no image saw empty, as (K >= 2, 3)."""
+    """The stretches of `cane` no kept line explains and no image saw empty, as (K >= 2, 3).
+
+    A kept line explains a sample within the reach when, where it passes the sample, `cane` is
+    the view's nearest line: none of `rivals` (the view's other seen lines) lies nearer there.
+    Two canes a view saw 15-20 mm apart are then two, even where the kept line of one lies
+    within the reach of the other.
+    """
     points = resample(np.asarray(cane["points"], dtype=float).reshape(-1, 3), settings.step_m)
     if len(points) < 2:
         return []
@@ -195,7 +212,13 @@ def _unexplained_runs(
         gap = np.maximum(np.maximum(line.min(axis=0) - hi, lo - line.max(axis=0)), 0.0)
         if float(np.linalg.norm(gap)) > reach:
             continue  # the two bounding boxes are farther apart than the reach
-        explained |= distance_to_polyline(points, line) <= reach
+        feet, gap = nearest_on_polyline(points, line)
+        close = gap <= reach
+        if rivals and close.any():
+            own = distance_to_polyline(feet[close], points)
+            rival = np.min([distance_to_polyline(feet[close], r) for r in rivals], axis=0)
+            close[close] = own <= rival
+        explained |= close
     runs = []
     index = np.flatnonzero(~explained)
     if index.size == 0:

@@ -157,3 +157,16 @@ def test_a_view_s_guess_through_space_an_image_saw_empty_is_dropped() -> None:
         capture, [ViewCanes("pan", [seen])], SETTINGS, empty_space=EmptySpace([(wall, camera)])
     )
     assert kept.added == {"pan": ["pan/3.0"]}
+
+
+def test_a_view_that_saw_two_canes_side_by_side_keeps_the_one_the_capture_missed() -> None:
+    # The capture saw the target cane 4 only; its neighbour 20 mm away lay in a merged mask.
+    capture = _capture(_cane("4", [0.6, 0.0, 0.3], [0.6, 0.0, 0.6], radius=0.004))
+    target = _cane("7", [0.6, 0.001, 0.3], [0.6, 0.001, 0.6], radius=0.004)
+    neighbour = _cane("8", [0.6, 0.02, 0.3], [0.6, 0.02, 0.6], radius=0.004)
+    fused = fuse_descriptions(capture, [ViewCanes("left", [target, neighbour])], SETTINGS)
+    # Cane 4 explains the view's own line of it, not the neighbour beside it.
+    assert fused.added == {"left": ["left/8.0"]}
+    # Seen alone, the neighbour lies within the reach of cane 4 and is taken for it.
+    alone = fuse_descriptions(capture, [ViewCanes("left", [neighbour])], SETTINGS)
+    assert alone.added == {"left": []}

@@ -138,6 +138,7 @@ planning:
   view_fusion:                   # scan views' canes join the perceived obstacles (prunebot/localisation/view_fusion.py)
     step_m: 0.005                # [m] their centre lines resampled this finely
     tolerance_m: 0.015           # [m] beyond the two radii: a sample this near a kept line is the same wood
+                                 #   (unless another line of the view lies nearer to that kept line)
     guess_clearance_m: 0.003     # [m] beyond its radius: a view's guessed stretch an image saw this empty is dropped
     nodes:                       # their nodes join the capture's count (prunebot/localisation/node_fusion.py)
       enabled: true

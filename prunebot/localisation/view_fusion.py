@@ -13,8 +13,8 @@ lines to the capture's obstacle description:
   already kept (what the capture saw, or one added from an earlier view), and where that line
   passes the sample no other centre line the view saw lies nearer than the sample's own: the
   same wood seen twice (a kept line explains the view's nearest line to it, not a second cane
-  the view saw beside it). What was guessed (a cane continued straight beyond the image border, a base piece)
-  never explains what a view saw: a view that sees that wood adds it where it really is,
+  the view saw beside it). What was guessed (a cane continued straight beyond the image
+  border, a base piece) never explains what a view saw: a view that sees that wood adds it where it really is,
   beside the guess, which stays; a view's own guess is added only where no line, seen or
   guessed, explains it, and where no image (the capture or a view) saw empty the cube about it
   whose half side is its radius plus `guess_clearance_m` (3 mm, for depth noise)
@@ -212,8 +212,8 @@ def _unexplained_runs(
         gap = np.maximum(np.maximum(line.min(axis=0) - hi, lo - line.max(axis=0)), 0.0)
         if float(np.linalg.norm(gap)) > reach:
             continue  # the two bounding boxes are farther apart than the reach
-        feet, gap = nearest_on_polyline(points, line)
-        close = gap <= reach
+        feet, distance = nearest_on_polyline(points, line)
+        close = distance <= reach
         if rivals and close.any():
             own = distance_to_polyline(feet[close], points)
             rival = np.min([distance_to_polyline(feet[close], r) for r in rivals], axis=0)

@@ -8,19 +8,19 @@ lines to the capture's obstacle description:
 
 - every cane and cordon of the capture is kept as it is (its id names the target canes, so the
   exception zone of a cut still exempts its own cane);
-- each centre line of a further view is resampled every `step_m` (5 mm); a sample is
-  *explained* when it lies within the two radii plus `tolerance_m` (15 mm) of a centre line
-  already kept (what the capture saw, or one added from an earlier view), and where that line
-  passes the sample no other centre line the view saw lies nearer than the sample's own: the
-  same wood seen twice (a kept line explains the view's nearest line to it, not a second cane
-  the view saw beside it). What was guessed (a cane continued straight beyond the image
-  border, a base piece) never explains what a view saw: a view that sees that wood adds it where it really is,
-  beside the guess, which stays; a view's own guess is added only where no line, seen or
-  guessed, explains it, and where no image (the capture or a view) saw empty the cube about it
-  whose half side is its radius plus `guess_clearance_m` (3 mm, for depth noise)
-  (`prunebot.localisation.occupancy.EmptySpace`): a view turned away from the capture
-  continues a cane straight beyond its border, right beside the capture's cuts, through space
-  the capture saw empty;
+- each centre line of a further view is resampled every `step_m` (5 mm); a sample is *explained*
+  when it lies within the two radii plus `tolerance_m` (15 mm) of a centre line already kept
+  (what the capture saw, or one added from an earlier view), and where that line passes the
+  sample no other centre line the view saw lies nearer than the sample's own: the same wood seen
+  twice (a kept line explains the view's nearest line to it, not a second cane the view saw
+  beside it). What was guessed (a cane continued straight beyond the image border, a base piece)
+  never explains what a view saw: a view that sees that wood adds it where it really is, beside
+  the guess, which stays; a view's own guess is added only where no line, seen or guessed,
+  explains it, and where no image (the capture or a view) saw empty the cube about it whose half
+  side is its radius plus `guess_clearance_m` (3 mm, for depth noise)
+  (`prunebot.localisation.occupancy.EmptySpace`): a view turned away from the capture continues
+  a cane straight beyond its border, right beside the capture's cuts, through space the capture
+  saw empty;
 - each run of unexplained samples, with one explained sample either side where there is one so
   the added piece meets the wood it continues, is added as a cane `<view>/<id>.<k>` with the
   view's radius.

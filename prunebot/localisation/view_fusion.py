@@ -153,15 +153,12 @@ def fuse_descriptions(
     added: dict[str, list[str]] = {}
     for view in views:
         added[view.view] = []
+        view_lines = [(c, _line(c)[0]) for c in view.canes if not c.get("guess")]
         for cane in view.canes:
             guess = bool(cane.get("guess", False))
             explaining = seen + guessed if guess else seen
             carving = empty_space if guess else None
-            rivals = [
-                line
-                for c in view.canes
-                if c is not cane and not c.get("guess") and len(line := _line(c)[0])
-            ]
+            rivals = [line for c, line in view_lines if c is not cane and len(line)]
             runs = _unexplained_runs(cane, explaining, settings, carving, rivals)
             for k, points in enumerate(runs):
                 entry = {

@@ -19,8 +19,10 @@ furthest any selected pruning point on its cane got, in this order (`STAGES`):
    within half the jaw opening of the true cane's centre line (3-D, base frame);
 6. `left out: planned earlier`: the target was left out because an earlier station planned a
    cut within `same_cut_distance_m` of it;
-7. `no candidate: <reason>`: the planner found no way to cut it: its search's most common
-   rejection (plan.json's skipped cut and its `search`), followed by `, IK budget spent` or
+7. `no candidate: <reason>`: the planner found no way to cut it: its search's deciding
+   rejection (`prunebot.planning.cut_candidates.deciding_rejection`: the most common among the
+   samples that got furthest through the search's checks; plan.json's skipped cut and its
+   `search`), followed by `, IK budget spent` or
    `, sample budget spent` when the search stopped on a budget before it had tried every
    sample (a loss the search did not prove), or `dominated` when a lower cut removes its wood;
 8. `gate: <reason>`: dropped while the plan was assembled (no transit, the safety gate);
@@ -56,7 +58,7 @@ from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget, load_targets
 from prunebot.geometry import arc_length_at, distance_to_polyline
 from prunebot.perception.coco import load_coco
-from prunebot.planning.cut_candidates import BUDGET_STOPS
+from prunebot.planning.cut_candidates import BUDGET_STOPS, deciding_rejection
 from prunebot.sim.cut_regions import (
     BUD_CLEARANCE_M,
     UPPER_CLEARANCE_M,
@@ -522,11 +524,11 @@ def _skipped_stage(skipped: _Skipped) -> tuple[str, str]:
         rejections = skipped.search.get("rejections") or {}
         if not rejections:
             return "no candidate", "no IK solution"
-        common = Counter({str(k): int(v) for k, v in rejections.items()}).most_common(1)[0][0]
+        deciding = deciding_rejection({str(k): int(v) for k, v in rejections.items()})
         stopped = str(skipped.search.get("stopped") or "")
         if stopped in BUDGET_STOPS:
-            return "no candidate", f"{_short(common)}, {stopped} spent"
-        return "no candidate", _short(common)
+            return "no candidate", f"{_short(deciding)}, {stopped} spent"
+        return "no candidate", _short(deciding)
     if reason.startswith("safety gate: "):
         check = reason.removeprefix("safety gate: ").split(" at t =")[0]
         return "gate", f"safety gate: {_short(check)}"

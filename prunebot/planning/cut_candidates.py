@@ -17,7 +17,8 @@ spends the expensive checks only where the cheap ones pass:
 3. inverse kinematics, exact at the sample's pose (`QPInverseKinematics.solve_branches`, up to
    `branches` distinct branches; "IK failed" when none), at most `max_ik_poses` samples per
    target. On a UR arm the closed form settles a pose with no solution at all in microseconds
-   ("out of reach", "outside the joint limits"); such samples do not count as IK samples;
+   ("out of reach where the shear fits", "outside the joint limits"); such samples do not count
+   as IK samples;
 4. per branch, the approach line: the TCP tracked by differential IK from the cut back to the
    pre-cut pose `standoff_m` back along the approach ("approach line: ..." when it cannot be),
    then the whole robot at the cut (with the exception zone), at the pre-cut pose (whole scene)
@@ -29,8 +30,10 @@ The search stops at `max_candidates` candidates, after `max_ik_poses` IK samples
 Candidates are ranked by their sample's cost (small tilt, near the nominal point, near the
 requested approach), then by the distance of their pre-cut configuration from the seed; the
 planner's ordering picks among them for short transits. Every target reports its search
-(`SearchReport`: samples, tried, IK samples, rejections by reason, the best sample); a target
-without candidates gets the reason of its most common rejection.
+(`SearchReport`: samples, tried, IK samples, rejections by reason, the best sample). A target
+without candidates is lost to its deciding rejection (`deciding_rejection`): the most common one
+among the samples that got furthest through these checks, since a sample the shear fits at but
+the arm cannot reach says more of why the cut is lost than the many the shear did not fit at.
 """
 
 from __future__ import annotations
@@ -71,6 +74,28 @@ SAMPLE_BUDGET_STOP = "sample budget"
 """`SearchReport.stopped` when `max_samples_checked` samples were checked without enough."""
 BUDGET_STOPS = (IK_BUDGET_STOP, SAMPLE_BUDGET_STOP)
 """The stops on a budget: a target without candidates then was not searched through."""
+
+OUT_OF_REACH = "out of reach"
+"""The rejection of a sample the reach bound puts beyond the arm (no shear check, no IK)."""
+OUT_OF_REACH_WHERE_THE_SHEAR_FITS = "out of reach where the shear fits"
+"""The rejection of a sample the shear fits at that the closed-form IK has no solution for."""
+
+REJECTION_STAGES: tuple[tuple[str, ...], ...] = (
+    (OUT_OF_REACH,),
+    ("shear collision at the cut",),
+    ("something else between the jaws",),
+    ("shear collision on the approach",),
+    (OUT_OF_REACH_WHERE_THE_SHEAR_FITS, "outside the joint limits"),
+    ("IK failed",),
+    (
+        "arm collision at the cut",
+        "approach line",
+        "arm collision at the pre-cut pose",
+        "arm collision on the approach",
+    ),
+)
+"""The rejections in the order a sample meets their checks (a reason starting with one of a
+stage's names is of that stage; an unknown reason counts as the last stage)."""
 
 _BLOCKED_AT_THE_CUT = ("shear collision at the cut", "something else between the jaws")
 """Rejections whose obstacle the search names (`SearchReport.blocked_by`)."""
@@ -184,16 +209,48 @@ class TargetCandidates:
 
     @property
     def reason(self) -> str | None:
-        """Why the target cannot be cut; None when it has a candidate."""
+        """Why the target cannot be cut; None when it has a candidate.
+
+        `no valid candidate; deciding rejection: R (N of M rejections got this far)`, with what
+        the shear hit when R is at the cut, and the most common rejection when it is another.
+        """
         if self.candidates:
             return None
         if not self.rejections:
             return "unreachable: no IK solution"
+        deciding = deciding_rejection(self.rejections)
+        stage = _stage_of(deciding)
+        far = sum(n for r, n in self.rejections.items() if _stage_of(r) == stage)
+        counts = f"{far} of {sum(self.rejections.values())} rejections got this far"
+        if deciding in _BLOCKED_AT_THE_CUT and self.search.blocked_by:
+            counts = f"mostly with {next(iter(self.search.blocked_by))}; {counts}"
+        reason = f"no valid candidate; deciding rejection: {deciding} ({counts})"
         common = Counter(self.rejections).most_common(1)[0][0]
-        reason = f"no valid candidate; most common rejection: {common}"
-        if common in _BLOCKED_AT_THE_CUT and self.search.blocked_by:
-            reason += f" (mostly with {next(iter(self.search.blocked_by))})"
+        if common != deciding:
+            reason += f"; most common rejection: {common}"
         return reason
+
+
+def deciding_rejection(rejections: dict[str, int]) -> str:
+    """The most common rejection among those of the furthest stage (`REJECTION_STAGES`).
+
+    Raises:
+        ValueError: `rejections` is empty.
+
+    """
+    if not rejections:
+        raise ValueError("no rejections to decide from")
+    furthest = max(_stage_of(r) for r in rejections)
+    kept = {r: n for r, n in rejections.items() if _stage_of(r) == furthest}
+    return max(kept, key=lambda r: (kept[r], r))
+
+
+def _stage_of(rejection: str) -> int:
+    """The index of `rejection`'s stage in `REJECTION_STAGES` (unknown: the last)."""
+    for index, names in enumerate(REJECTION_STAGES):
+        if any(rejection == n or rejection.startswith(f"{n}:") for n in names):
+            return index
+    return len(REJECTION_STAGES) - 1
 
 
 @dataclass
@@ -322,7 +379,7 @@ class CandidateGenerator:
         rotations = np.array([T.rotation for T in poses])
         translations = np.array([T.translation for T in poses])
         reachable = self._reach.within(rotations, translations)
-        verdicts = ["" if ok else "out of reach" for ok in reachable]
+        verdicts = ["" if ok else OUT_OF_REACH for ok in reachable]
         by_position: dict[float, list[int]] = {}
         for i, sample in enumerate(chunk):
             if not verdicts[i]:
@@ -496,7 +553,7 @@ def _proven_reason(reason: str | None) -> str:
     """The rejection of a sample the closed form has no solution for (`IKBranches.proven`)."""
     if reason is not None and reason.startswith("outside the joint limits"):
         return "outside the joint limits"
-    return "out of reach"
+    return OUT_OF_REACH_WHERE_THE_SHEAR_FITS
 
 
 def _valid_stretch(region: CutRegion, margin_m: float) -> tuple[np.ndarray, np.ndarray] | None:

@@ -187,8 +187,15 @@ def test_hand_made_station_files_land_in_their_stages(single_view: DemoRun, tmp_
         "skipped": [
             {
                 "target_id": t[a].id,
-                "reason": "no valid candidate; most common rejection: out of reach",
-                "search": {"rejections": {"IK failed": 2, "out of reach": 7}},
+                "reason": "no valid candidate; deciding rejection: out of reach where the shear "
+                "fits (2 of 12 rejections got this far); most common rejection: out of reach",
+                "search": {
+                    "rejections": {
+                        "out of reach": 7,
+                        "shear collision at the cut": 3,
+                        "out of reach where the shear fits": 2,
+                    }
+                },
             },
             {"target_id": t[g].id, "reason": "planned at station 0 as pp4 (3 mm away)"},
             {"target_id": t[h].id, "reason": "safety gate: collision at t = 1.250 s: link"},
@@ -213,7 +220,7 @@ def test_hand_made_station_files_land_in_their_stages(single_view: DemoRun, tmp_
     funnel = station_funnel(files, settings, station=3)
     fates = {fate.point_id: fate for fate in funnel.fates}
     expected = {
-        a: "no candidate: out of reach",
+        a: "no candidate: out of reach where the shear fits",
         b: "localisation missed the cane",
         c: "not localised: no depth",
         d: "wrong internode",
@@ -303,9 +310,6 @@ def test_a_search_stopped_on_its_budget_says_so() -> None:
     searched = _Skipped(
         "no valid candidate", {"rejections": rejections, "stopped": "all samples tried"}
     )
-    assert _skipped_stage(searched) == ("no candidate", "shear collision at the cut")
+    assert _skipped_stage(searched) == ("no candidate", "arm collision at the cut")
     stopped = _Skipped("no valid candidate", {"rejections": rejections, "stopped": "IK budget"})
-    assert _skipped_stage(stopped) == (
-        "no candidate",
-        "shear collision at the cut, IK budget spent",
-    )
+    assert _skipped_stage(stopped) == ("no candidate", "arm collision at the cut, IK budget spent")

@@ -8,7 +8,7 @@ from prunebot.errors import ConfigError
 from prunebot.formats.cut_region import CutRegion
 from prunebot.formats.targets import CutTarget
 from prunebot.planning.collision_world import CollisionChecker
-from prunebot.planning.cut_candidates import CandidateGenerator
+from prunebot.planning.cut_candidates import CandidateGenerator, deciding_rejection
 from prunebot.planning.planning_settings import CandidateSettings, PlanningSettings
 from prunebot.planning.vine_obstacles import VineObstacles, capsule_pieces
 from prunebot.robot.model import Robot
@@ -72,6 +72,18 @@ def test_a_free_approach_is_not_turned(ur5: Robot) -> None:
     assert {c.roll_flipped for c in found.candidates} == {False, True}
 
 
+def test_a_lost_cut_is_lost_to_the_rejection_of_the_samples_that_got_furthest() -> None:
+    shear = {"shear collision at the cut": 1900, "out of reach": 50}
+    assert deciding_rejection(shear) == "shear collision at the cut"
+    fits = shear | {"out of reach where the shear fits": 100, "outside the joint limits": 8}
+    assert deciding_rejection(fits) == "out of reach where the shear fits"
+    arm = fits | {"approach line: differential IK lost the line": 2, "arm collision at the cut": 1}
+    assert deciding_rejection(arm) == "approach line: differential IK lost the line"
+    assert deciding_rejection({"something new": 1, "IK failed": 5}) == "something new"
+    with pytest.raises(ValueError):
+        deciding_rejection({})
+
+
 def test_an_out_of_reach_cut_costs_no_inverse_kinematics(ur5: Robot) -> None:
     far = cut_pose(np.array([2.0, 0.0, 0.3]), APPROACH, CANE_AXIS)
     found = _generator(ur5, VineObstacles(()), 180.0).for_target(
@@ -127,7 +139,7 @@ def test_a_shear_that_fits_nowhere_costs_no_inverse_kinematics(
     assert found.search.tried == found.search.samples == 240
     # What blocked it is named, in the report and the reason.
     assert found.search.blocked_by == {"trellis": 240}
-    assert found.reason.endswith("(mostly with trellis)")
+    assert "shear collision at the cut (mostly with trellis; 240 of 240" in found.reason
 
 
 def _spur_of_two(beside: np.ndarray) -> tuple[VineObstacles, np.ndarray]:
@@ -154,7 +166,7 @@ def test_a_shear_blocked_by_a_second_cane_names_that_cane(ur5: Robot) -> None:
     found = generator.for_target(target, ur5.q_home)
     assert not found.candidates
     assert next(iter(found.search.blocked_by)) == "cane 4"
-    assert found.reason is not None and found.reason.endswith("(mostly with cane 4)")
+    assert found.reason is not None and "(mostly with cane 4; 104 of 240 " in found.reason
     assert found.search.to_dict()["blocked_by"] == found.search.blocked_by
 
 

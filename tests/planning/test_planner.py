@@ -39,7 +39,7 @@ def test_unreachable_cut_gets_a_reason(
     far = CutTarget(id="far", T_base_cut=pin.SE3(np.eye(3), np.array([3.0, 0.0, 0.4])), cane_id="x")
     plan = plan_cuts([small_vine.targets[0], far], ur5, small_obstacles)
     reasons = {s.target_id: s.reason for s in plan.skipped}
-    assert reasons["far"].endswith("out of reach")  # 3 m away: beyond the arm, no IK run
+    assert "deciding rejection: out of reach (" in reasons["far"]  # beyond the arm: no IK run
     assert [c.target.id for c in plan.cuts] == [small_vine.targets[0].id]
 
 

@@ -232,7 +232,10 @@ def test_the_search_reports_what_it_tried_and_why_it_failed(ur5: Robot) -> None:
     assert not found.candidates and report.best is None
     assert report.rejections == {"out of reach": report.samples}  # no IK spent
     assert report.tried == report.samples and report.ik_samples == 0
-    assert found.reason == "no valid candidate; most common rejection: out of reach"
+    assert found.reason == (
+        "no valid candidate; deciding rejection: out of reach "
+        f"({report.samples} of {report.samples} rejections got this far)"
+    )
     free = _generator(ur5, []).for_target(_point_target(), ur5.q_home)
     assert free.search.best is not None and free.search.best.cost == 0.0
     assert free.search.stopped == "enough candidates"

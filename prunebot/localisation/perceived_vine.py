@@ -27,6 +27,17 @@ radius, or `spur_radius_fraction` (0.5) of the cordon's when the parent is a cor
 about half as thick as their cordon). It is an obstacle of its own, `<cane id>-base`
 (`PerceivedVine.bases`), so the cane's exception zone at a cut does not exempt it.
 
+A node swells the cane to about one and a half times its radius, and its bud stands out further,
+but a cane's line has one radius, its median half width. So each detected node of a traced cane
+(with `node_pieces`) is a piece of its own (`PerceivedVine.nodes`): a capsule on the cane's
+local direction, centred on the node's mask centre lifted with the node's mask depth and moved
+behind the surface by its radius, as thick as the node's mask (the radius of the disc of its
+area) but at least `node_radius_ratio` (1.5) times the cane's radius (a node partly hidden
+behind other wood shows a smaller mask than it is), `node_length_fraction` of that radius long
+on each side. It carries
+its cane's id, so the exception zone of a cut on that cane exempts it near the cut and nowhere
+else; near the cut of another cane it is that cane's neighbour's swelling, in the way.
+
 The result is an obstacle description (`prunebot.formats.obstacles`: `version: 1`, `vine.canes`:
 id, radius, points), so real images get a collision scene; the trellis is not perceived.
 """
@@ -95,6 +106,25 @@ class PerceivedVineSettings(Settings):
         description="A base piece on a cordon is at least this share of the cordon's radius "
         "thick (a spur).",
     )
+    node_pieces: bool = Field(
+        default=True,
+        description="Each detected node of a traced cane is a piece of its own, as thick as "
+        "its mask (a node swells past the cane's radius).",
+    )
+    node_radius_ratio: float = Field(
+        default=1.5,
+        ge=1.0,
+        le=4.0,
+        description="A node piece is at least this many times its cane's radius (grapevine "
+        "nodes swell to about one and a half times the cane).",
+    )
+    node_length_fraction: float = Field(
+        default=0.5,
+        ge=0,
+        le=2.0,
+        description="A node piece reaches this share of its radius along the cane on each "
+        "side of its centre.",
+    )
 
 
 @dataclass(frozen=True)
@@ -135,15 +165,39 @@ class BasePiece:
 
 
 @dataclass(frozen=True)
+class NodePiece:
+    """A detected node's swelling on its cane: a short capsule along the cane.
+
+    Attributes:
+        node_id: the node's plant-graph item.
+        cane_id: the cane it is on.
+        a_base, b_base: the capsule's axis ends [m], base frame, shape (3,) each.
+        radius_m: radius [m].
+
+    """
+
+    node_id: int
+    cane_id: int
+    a_base: np.ndarray
+    b_base: np.ndarray
+    radius_m: float
+
+
+@dataclass(frozen=True)
 class PerceivedVine:
-    """The centre lines found, the canes' base pieces, and the items that gave no line (why)."""
+    """The centre lines found, the canes' base pieces and nodes, and the items without a line."""
 
     lines: tuple[CentreLine, ...]
     skipped: dict[int, str]
     bases: tuple[BasePiece, ...] = ()
+    nodes: tuple[NodePiece, ...] = ()
 
     def description(self) -> dict[str, Any]:
-        """The obstacle description (`prunebot.formats.obstacles`, version 1)."""
+        """The obstacle description (`prunebot.formats.obstacles`, version 1).
+
+        Lines and base pieces are `vine.canes`; node pieces are `vine.capsules` with their
+        cane's id (listed only when there are any).
+        """
         canes = [
             obstacle_entry(str(line.item_id), line.radius_m, line.points_base)
             for line in self.lines
@@ -151,7 +205,18 @@ class PerceivedVine:
         canes += [
             obstacle_entry(f"{b.cane_id}-base", b.radius_m, b.points_base) for b in self.bases
         ]
-        return {"version": OBSTACLES_VERSION, "vine": {"canes": canes}}
+        vine: dict[str, Any] = {"canes": canes}
+        if self.nodes:
+            vine["capsules"] = [
+                {
+                    "a": [float(v) for v in n.a_base],
+                    "b": [float(v) for v in n.b_base],
+                    "radius": n.radius_m,
+                    "cane_id": str(n.cane_id),
+                }
+                for n in self.nodes
+            ]
+        return {"version": OBSTACLES_VERSION, "vine": vine}
 
 
 def obstacle_entry(name: str, radius_m: float, points: np.ndarray) -> dict[str, Any]:
@@ -179,7 +244,8 @@ def perceive_vine(
         else:
             lines.append(line)
     bases = _base_pieces(lines, graph, settings) if settings.base_gap_m > 0.0 else ()
-    return PerceivedVine(tuple(lines), skipped, bases)
+    nodes = _node_pieces(lines, graph, depth_m, camera, settings) if settings.node_pieces else ()
+    return PerceivedVine(tuple(lines), skipped, bases, nodes)
 
 
 def _base_pieces(
@@ -202,6 +268,51 @@ def _base_pieces(
             radius = max(radius, settings.spur_radius_fraction * parent.radius_m)
         pieces.append(BasePiece(line.item_id, np.vstack((foot[0], start)), radius))
     return tuple(pieces)
+
+
+def _node_pieces(
+    lines: Sequence[CentreLine],
+    graph: PlantGraph,
+    depth_m: DepthImage,
+    camera: CameraModel,
+    settings: PerceivedVineSettings,
+) -> tuple[NodePiece, ...]:
+    """Each detected node of a traced cane as a capsule of its own (module docstring)."""
+    focal = math.sqrt(camera.fx * camera.fy)
+    pieces = []
+    for line in lines:
+        if line.category is not Category.CANE:
+            continue
+        for node in graph.children(line.item_id):
+            if node.category is not Category.NODE or node.area_px <= 0:
+                continue
+            sample = mask_depth(depth_m, [node.mask], node.center_xy, settings.depth)
+            if sample.depth_m is None:
+                continue
+            half_px = math.sqrt(node.area_px / math.pi)
+            radius = float(
+                np.clip(
+                    half_px * sample.depth_m / focal + settings.radius_margin_m,
+                    settings.node_radius_ratio * line.radius_m,
+                    settings.max_radius_m,
+                )
+            )
+            xy = np.array([node.center_xy], dtype=float)
+            p = camera.back_project_camera(xy, np.array([sample.depth_m]))[0]
+            centre = camera.camera_to_base((p + radius * p / float(np.linalg.norm(p)))[None])[0]
+            half = settings.node_length_fraction * radius * _direction_at(line, centre)
+            pieces.append(NodePiece(node.id, line.item_id, centre - half, centre + half, radius))
+    return tuple(pieces)
+
+
+def _direction_at(line: CentreLine, p_base: np.ndarray) -> np.ndarray:
+    """The unit direction of `line` at its point nearest `p_base`."""
+    points = line.points_base
+    nearest = int(np.argmin(np.linalg.norm(points - p_base, axis=1)))
+    lo, hi = max(nearest - 1, 0), min(nearest + 1, len(points) - 1)
+    direction = points[hi] - points[lo]
+    norm = float(np.linalg.norm(direction))
+    return direction / norm if norm > 0.0 else np.zeros(3)
 
 
 def _centre_line(

@@ -110,6 +110,43 @@ def test_each_cane_gets_a_base_piece_down_to_its_parent_s_line(sim_scene: Path) 
     assert not none.bases and len(none.description()["vine"]["canes"]) == len(vine.lines)
 
 
+def test_each_detected_node_is_a_piece_as_thick_as_its_swelling(sim_scene: Path) -> None:
+    """A node's piece sits on the true node, thicker than its cane's line, with its cane's id."""
+    camera = CameraModel.load_yaml(sim_scene / "camera.yaml")
+    graph = perceive(load_coco(sim_scene / "instances.json")).graph
+    depth = load_depth(sim_scene / "depth.npy")
+    vine = perceive_vine(graph, depth, camera)
+    scene = json.loads((sim_scene / "scene.json").read_text())
+    T = np.array(scene["T_base_row"])
+    true_nodes = [
+        (np.array(n["position"]) @ T[:3, :3].T + T[:3, 3], float(n["radius_m"]))
+        for n in scene["vine"]["nodes"]
+    ]
+    lines = {line.item_id: line for line in vine.lines}
+    on_lines = [
+        c.id
+        for line in vine.lines
+        for c in graph.children(line.item_id)
+        if line.category is Category.CANE and c.category is Category.NODE
+    ]
+    assert len(vine.nodes) >= 0.9 * len(on_lines) > 0
+    thicker = 0
+    for node in vine.nodes:
+        assert node.cane_id in lines and node.node_id in on_lines
+        assert node.radius_m >= 1.5 * lines[node.cane_id].radius_m - 1e-12
+        thicker += node.radius_m > 1.5 * lines[node.cane_id].radius_m + 0.0005
+        centre = (node.a_base + node.b_base) / 2.0
+        gap, radius = min((float(np.linalg.norm(p - centre)), r) for p, r in true_nodes)
+        assert gap < 0.01
+        assert abs(node.radius_m - radius) < 0.004  # the true swelling, without its bud
+        assert np.linalg.norm(node.b_base - node.a_base) == pytest.approx(node.radius_m, rel=0.01)
+    assert thicker >= 0.3 * len(vine.nodes)  # most masks show the node's own size
+    capsules = vine.description()["vine"]["capsules"]
+    assert [c["cane_id"] for c in capsules] == [str(n.cane_id) for n in vine.nodes]
+    plain = perceive_vine(graph, depth, camera, PerceivedVineSettings(node_pieces=False))
+    assert plain.nodes == () and "capsules" not in plain.description()["vine"]
+
+
 def test_the_description_loads_as_labelled_obstacles(sim_scene: Path) -> None:
     camera = CameraModel.load_yaml(sim_scene / "camera.yaml")
     graph = perceive(load_coco(sim_scene / "instances.json")).graph

@@ -121,6 +121,9 @@ planning:
     border_extension_m: 0.3      # [m] a cane leaving the image goes on this far beyond it, straight
     base_gap_m: 0.1              # [m] a cane starting this near its parent's line gets a base piece from it
     spur_radius_fraction: 0.5    # a base piece on a cordon is at least this share of its radius (a spur)
+    node_pieces: true            # each detected node of a traced cane is a capsule of its own (vine.capsules)
+    node_radius_ratio: 1.5       # a node piece is at least this many times its cane's radius (nodes swell)
+    node_length_fraction: 0.5    # it reaches this share of its radius along the cane on each side
   occupancy:                     # unseen space as obstacles (prunebot/localisation/occupancy.py)
     enabled: false               # add the capture's occupied and unknown voxels to the perceived obstacles
     voxel_m: 0.02                # [m] voxel side
@@ -147,10 +150,14 @@ planning:
       same_node_m: 0.02          # [m] closer along the cane: the same node (internodes are 5-12 cm)
       min_views: 2               # views that must see a node the capture missed
     cuts:                        # their cuts on canes the capture did not see (prunebot/localisation/view_cuts.py)
-      enabled: false             # seeds 0-9: degraded 92 -> 94 done but wrong 4 -> 9, perfect 115 -> 115
-                                 #   and wrong 1 -> 3 (contact with the vine: those canes stand in clutter)
+      enabled: true              # only where a second view saw the wood and no view a node inside
       tolerance_m: 0.015         # [m] beyond the two radii: a view's cut this near a capture cane is on it
       same_cut_m: 0.03           # [m] two views' cuts this close are the same cut
+      min_views: 2               # views that must see a cut's wood, its own included (1: every cut)
+      corroboration_m: 0.008     # [m] beyond the two radii: a view's line this near the cut's interval saw it
+      corroborated_fraction: 0.8 # share of the cut's valid interval a view's lines must pass near
+      node_tolerance_m: 0.012    # [m] beyond the radius: another view's node this near the region lies on it
+      node_margin_m: 0.005       # [m] such a node this far inside the valid interval makes the cut uncertain
   scan:                          # further eye-in-hand views at each station (prunebot/planning/scan_views.py)
     views:                       # camera moves in the capture image's plane [m], then turns [deg], in the order taken
       - {name: left, right_m: -0.15, up_m: 0.0}

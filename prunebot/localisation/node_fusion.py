@@ -170,7 +170,7 @@ def fuse_view_nodes(
     sightings = [
         s
         for view in views
-        for p_base in _view_nodes(view, (lines or PerceivedVineSettings()).depth)
+        for p_base in view_node_centres(view, (lines or PerceivedVineSettings()).depth)
         if (s := _sighting(view.name, p_base, canes, settings)) is not None
     ]
     by_cane = {c.cane_id: c for c in canes}
@@ -223,7 +223,7 @@ def _capture_node_arcs(graph: PlantGraph, cane: _CaneLine) -> list[float]:
     return arcs
 
 
-def _view_nodes(view: ViewGraph, depth: DepthSamplingSettings) -> list[np.ndarray]:
+def view_node_centres(view: ViewGraph, depth: DepthSamplingSettings) -> list[np.ndarray]:
     """The 3-D centres of a view's nodes in the base frame [m] (nodes without depth left out)."""
     focal = math.sqrt(view.camera.fx * view.camera.fy)
     centres = []

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -28,7 +28,7 @@ from prunebot.localisation.node_fusion import (
     fuse_view_nodes,
 )
 from prunebot.localisation.perceived_vine import PerceivedVineSettings, perceive_vine
-from prunebot.localisation.view_cuts import ViewCut, ViewCutSettings, view_cuts
+from prunebot.localisation.view_cuts import ViewCuts, ViewCutSettings, view_cuts
 from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.coco import load_coco
 from prunebot.perception.perceive import PerceptionResult, perceive, reselect
@@ -100,7 +100,8 @@ class ObservedCuts:
         stage_times: seconds per stage (perception, views, node fusion, localisation).
         views: the further views, perceived (in the order given).
         fused_nodes: the nodes the capture missed that further views saw.
-        view_cuts: the further views' cuts on canes the capture did not see.
+        view_cuts: the further views' cuts on canes the capture did not see, kept and
+            uncertain.
 
     """
 
@@ -109,7 +110,7 @@ class ObservedCuts:
     stage_times: dict[str, float]
     views: tuple[ViewGraph, ...] = ()
     fused_nodes: tuple[FusedNode, ...] = ()
-    view_cuts: tuple[ViewCut, ...] = ()
+    view_cuts: ViewCuts = field(default_factory=ViewCuts)
 
 
 def observe_cuts(
@@ -157,7 +158,7 @@ def observe_cuts(
     )
     progress("localisation", 1, 1)
     times["localisation"] = time.perf_counter() - middle
-    from_views: tuple[ViewCut, ...] = ()
+    from_views = ViewCuts()
     cuts_from_views = cuts_from_views or ViewCutSettings()
     if seen and cuts_from_views.enabled:
         begun = time.perf_counter()
@@ -165,7 +166,7 @@ def observe_cuts(
             perceived.graph, observation.depth_m, observation.camera, centre_lines
         )
         lines = [(line.points_base, line.radius_m) for line in traced.lines]
-        from_views = view_cuts(lines, seen, localisation, cuts_from_views)
+        from_views = view_cuts(lines, seen, localisation, cuts_from_views, centre_lines)
         times["view cuts"] = time.perf_counter() - begun
     return ObservedCuts(perceived, localised, times, seen, fused, from_views)
 

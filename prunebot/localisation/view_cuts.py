@@ -11,7 +11,20 @@ could not have made:
   line of the capture's canes (`perceive_vine`) is on wood the capture saw: the capture's own
   count decided that cane, and it is dropped;
 - a cut within `same_cut_m` of one kept from an earlier view is the same cut seen twice: the
-  earlier view's is kept.
+  earlier view's is kept;
+- a cut whose wood only its own view saw is uncertain: one view's mask may be two canes merged
+  or a line traced across a gap, and no other image says where the cane really runs. A view
+  corroborates the cut when its traced centre lines (`perceive_vine`, the seen stretches only)
+  pass within the two radii plus `corroboration_m` of at least `corroborated_fraction` of the
+  cut's valid interval (sampled every `_STRETCH_STEP_M`), or when its own cut fell on it; a cut
+  needs `min_views` views in all (its own included; 1: every cut is kept);
+- a cut one view counted can still be counted wrong (a node that view missed, or a merged mask
+  whose base lies elsewhere): a node another view sees (`view_node_centres`) within the cut
+  region's radius plus `node_tolerance_m` of its centre line, `node_margin_m` or more inside
+  its valid interval, says the interval holds a node, and the cut is uncertain (with
+  `min_views` > 1).
+
+The uncertain ones are reported with the reason (`ViewCuts.uncertain`), not planned.
 
 A kept cut is renamed `<view>/<its id>` and keeps no pixel (it is not in the capture image) nor
 ancestry (the view's cane ids name nothing in the capture's graph); its `cane_id` is the view's
@@ -30,16 +43,20 @@ import numpy as np
 from pydantic import Field
 
 from prunebot.formats.targets import CutTarget
-from prunebot.geometry import distance_to_polyline
+from prunebot.geometry import arc_length_at, distance_to_polyline
 from prunebot.localisation.localise import LocalisationSettings, localise
-from prunebot.localisation.node_fusion import ViewGraph
+from prunebot.localisation.node_fusion import ViewGraph, view_node_centres
+from prunebot.localisation.perceived_vine import PerceivedVineSettings, perceive_vine
 from prunebot.settings import Settings
+
+_STRETCH_STEP_M = 0.005
+"""Spacing [m] of the points along a cut's valid interval that further views must corroborate."""
 
 
 class ViewCutSettings(Settings):
     """Whether and how further views' cuts join the plan (`planning.view_fusion.cuts`)."""
 
-    enabled: bool = Field(False, description="plan the cuts of canes only a further view saw")
+    enabled: bool = Field(True, description="plan the cuts of canes only a further view saw")
     tolerance_m: float = Field(
         0.015,
         ge=0.0,
@@ -47,6 +64,31 @@ class ViewCutSettings(Settings):
     )
     same_cut_m: float = Field(
         0.03, gt=0.0, description="[m] two views' cuts this close are the same cut"
+    )
+    min_views: int = Field(
+        2, ge=1, description="views that must see a cut's wood, its own included (1: any cut)"
+    )
+    corroboration_m: float = Field(
+        0.008,
+        ge=0.0,
+        description="[m] beyond the two radii: a view's line this near the cut's interval saw it",
+    )
+    corroborated_fraction: float = Field(
+        0.8,
+        gt=0.0,
+        le=1.0,
+        description="share of the cut's valid interval a view's lines must pass near",
+    )
+    node_tolerance_m: float = Field(
+        0.012,
+        ge=0.0,
+        description="[m] beyond the cane's radius: another view's node this near a cut's "
+        "region lies on it",
+    )
+    node_margin_m: float = Field(
+        0.005,
+        ge=0.0,
+        description="[m] such a node this far inside the valid interval makes the cut uncertain",
     )
 
 
@@ -58,12 +100,15 @@ class ViewCut:
         target: the cut target (id `<view>/<point id>`, base frame).
         view: the view that localised it.
         seen_by: every view whose cut fell on it (`view` first).
+        corroborated_by: every view that saw its wood: `seen_by`, then the views whose lines
+            pass along its valid interval.
 
     """
 
     target: CutTarget
     view: str
     seen_by: tuple[str, ...]
+    corroborated_by: tuple[str, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready record (localisation.json's `view_cuts`)."""
@@ -71,9 +116,18 @@ class ViewCut:
             "target_id": self.target.id,
             "view": self.view,
             "seen_by": list(self.seen_by),
+            "corroborated_by": list(self.corroborated_by),
             "view_cane_id": self.target.cane_id,
             "p_base_cut": [float(v) for v in self.target.p_base_cut],
         }
+
+
+@dataclass(frozen=True)
+class ViewCuts:
+    """The further views' cuts: those kept, and the uncertain ones with the reason."""
+
+    kept: tuple[ViewCut, ...] = ()
+    uncertain: tuple[tuple[ViewCut, str], ...] = ()
 
 
 CaneLine = tuple[np.ndarray, float]
@@ -85,10 +139,70 @@ def view_cuts(
     views: Sequence[ViewGraph],
     localisation: LocalisationSettings | None,
     settings: ViewCutSettings,
-) -> tuple[ViewCut, ...]:
-    """The further views' cuts on wood the capture did not see (module docstring)."""
+    centre_lines: PerceivedVineSettings | None = None,
+) -> ViewCuts:
+    """The further views' cuts on wood the capture did not see (module docstring).
+
+    `centre_lines`: how the views' canes are traced for the corroboration.
+    """
     if not settings.enabled:
-        return ()
+        return ViewCuts()
+    found = _found_cuts(capture_lines, views, localisation, settings)
+    if settings.min_views <= 1 or not found:
+        return ViewCuts(tuple(dataclasses.replace(c, corroborated_by=c.seen_by) for c in found))
+    traced = {view.name: _seen_lines(view, centre_lines) for view in views}
+    depth = (centre_lines or PerceivedVineSettings()).depth
+    nodes = {view.name: view_node_centres(view, depth) for view in views}
+    kept, uncertain = [], []
+    for cut in found:
+        others = [
+            name
+            for name, lines in traced.items()
+            if name not in cut.seen_by and _corroborates(cut.target, lines, settings)
+        ]
+        cut = dataclasses.replace(cut, corroborated_by=(*cut.seen_by, *others))
+        reason = _uncertainty(cut, nodes, settings)
+        if reason is None:
+            kept.append(cut)
+        else:
+            uncertain.append((cut, reason))
+    return ViewCuts(tuple(kept), tuple(uncertain))
+
+
+def _uncertainty(
+    cut: ViewCut, nodes: dict[str, list[np.ndarray]], settings: ViewCutSettings
+) -> str | None:
+    """Why a view's cut is uncertain (too few views saw its wood, a node inside), or None."""
+    if len(cut.corroborated_by) < settings.min_views:
+        seen = ", ".join(cut.corroborated_by)
+        return (
+            f"uncertain: only {seen} saw the wood of its cut region ({settings.min_views} "
+            "views needed)"
+        )
+    region = cut.target.cut_region
+    lo, hi = region.interval_m
+    for name, centres in nodes.items():
+        if name == cut.view:
+            continue
+        for p_base in centres:
+            arc, distance = arc_length_at(region.centre_line_base, region.arc_lengths_m, p_base)
+            if distance > region.radius_at(arc) + settings.node_tolerance_m:
+                continue
+            if lo + settings.node_margin_m <= arc <= hi - settings.node_margin_m:
+                return (
+                    f"uncertain: a node seen from {name} lies inside its valid interval "
+                    f"({1000 * (arc - lo):.0f} mm above its start)"
+                )
+    return None
+
+
+def _found_cuts(
+    capture_lines: Sequence[CaneLine],
+    views: Sequence[ViewGraph],
+    localisation: LocalisationSettings | None,
+    settings: ViewCutSettings,
+) -> list[ViewCut]:
+    """Every view's cuts off the capture's wood, one per place (the first view's)."""
     kept: list[ViewCut] = []
     for view in views:
         if not view.points:
@@ -112,7 +226,36 @@ def view_cuts(
                 pixel=None,
             )
             kept.append(ViewCut(renamed, view.name, (view.name,)))
-    return tuple(kept)
+    return kept
+
+
+def _seen_lines(view: ViewGraph, centre_lines: PerceivedVineSettings | None) -> list[CaneLine]:
+    """The view's traced centre lines, only the stretches its image saw (base frame)."""
+    traced = perceive_vine(view.graph, view.depth_m, view.camera, centre_lines)
+    lines = []
+    for line in traced.lines:
+        seen = line.points_base[np.isfinite(line.pixels[:, 0])]
+        if len(seen) >= 2:
+            lines.append((seen, line.radius_m))
+    return lines
+
+
+def _corroborates(target: CutTarget, lines: Sequence[CaneLine], settings: ViewCutSettings) -> bool:
+    """Whether `lines` pass near enough of the target's valid interval (module docstring)."""
+    if not lines:
+        return False
+    region = target.cut_region
+    lo, hi = region.interval_m
+    count = max(1, int(np.ceil((hi - lo) / _STRETCH_STEP_M)) + 1)
+    near = 0
+    for s_m in np.linspace(lo, hi, count):
+        point = region.point_at(float(s_m))[None, :]
+        reach = region.radius_at(float(s_m)) + settings.corroboration_m
+        near += any(
+            float(distance_to_polyline(point, points)[0]) <= reach + radius
+            for points, radius in lines
+        )
+    return near >= settings.corroborated_fraction * count
 
 
 def on_obstacle_canes(

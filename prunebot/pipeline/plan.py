@@ -329,19 +329,26 @@ def _view_targets(
     observed: ObservedCuts, description: dict[str, Any] | None, fusion: ViewFusionSettings
 ) -> list[CutTarget]:
     """The further views' cuts, on the obstacle canes they lie on when obstacles were built."""
+    kept = observed.view_cuts.kept
     if description is None:
-        return [cut.target for cut in observed.view_cuts]
+        return [cut.target for cut in kept]
     canes = description["vine"]["canes"]
-    return on_obstacle_canes(observed.view_cuts, canes, fusion.cuts.tolerance_m)
+    return on_obstacle_canes(kept, canes, fusion.cuts.tolerance_m)
 
 
 def _view_cut_notes(observed: ObservedCuts) -> list[str]:
-    """plan.json's line on the cuts further views added (none: no line)."""
-    if not observed.view_cuts:
-        return []
-    parts = ", ".join(f"{cut.target.id} ({', '.join(cut.seen_by)})" for cut in observed.view_cuts)
-    count = _count(len(observed.view_cuts), "cut")
-    return [f"{count} on canes the capture did not see, from further views: {parts}"]
+    """plan.json's lines on the cuts further views added and left uncertain (none: no line)."""
+    notes = []
+    kept, uncertain = observed.view_cuts.kept, observed.view_cuts.uncertain
+    if kept:
+        parts = ", ".join(f"{c.target.id} ({', '.join(c.corroborated_by)})" for c in kept)
+        count = _count(len(kept), "cut")
+        notes.append(f"{count} on canes the capture did not see, from further views: {parts}")
+    if uncertain:
+        parts = ", ".join(f"{c.target.id} ({', '.join(c.corroborated_by)})" for c, _ in uncertain)
+        count = _count(len(uncertain), "cut")
+        notes.append(f"{count} of further views uncertain, too few views saw their wood: {parts}")
+    return notes
 
 
 def _fusion_notes(added: dict[str, list[str]]) -> list[str]:
@@ -725,7 +732,11 @@ def _write_observed(inputs: PlanInputs, out: Path) -> dict[str, Path]:
             raise InvalidInputError(f"{path} is an input file: choose another output folder")
     save_targets(inputs.targets, paths["targets"])
     record = localised.to_dict()
-    record["view_cuts"] = [cut.to_dict() for cut in inputs.observed.view_cuts]
+    from_views = inputs.observed.view_cuts
+    record["view_cuts"] = [cut.to_dict() for cut in from_views.kept]
+    record["view_cuts_uncertain"] = [
+        {**cut.to_dict(), "reason": reason} for cut, reason in from_views.uncertain
+    ]
     write_json(paths["localisation"], record, indent=1)
     if inputs.obstacle_description is not None:
         write_json(paths["obstacles"], inputs.obstacle_description, indent=1)

@@ -555,7 +555,8 @@ def _perceived_inputs(
         progress("obstacles", 1, 1)
     if request.views and not views_used:
         view_notes.append(
-            "--view left unused: further views join the node count and perceived obstacles only"
+            "--view left unused: further views join the node count, make their own cuts and "
+            "join perceived obstacles only"
         )
     obstacles, notes = with_trellis(obstacles, request, source, scene)
     obstacles = with_floor(obstacles, request.settings.collision.floor_z_m, scene)

@@ -172,10 +172,16 @@ def test_further_views_feed_the_node_count_whatever_the_obstacles(
     notes = json.loads((out / "plan.json").read_text())["notes"]
     assert not any(n.startswith("--view left unused") for n in notes)
     config = tmp_path / "planning.yaml"
-    config.write_text("version: 1\nplanning:\n  view_fusion:\n    nodes:\n      enabled: false\n")
+    config.write_text(
+        "version: 1\nplanning:\n  view_fusion:\n    nodes: {enabled: false}\n"
+        "    cuts: {enabled: false}\n"
+    )
     again = tmp_path / "again-out"
     argv = ["plan", "--scene", str(sim_scene), "--view", str(view), "--out", str(again)]
     assert run([*argv, "--config", str(config)]) == 0
     notes = json.loads((again / "plan.json").read_text())["notes"]
-    unused = "--view left unused: further views join the node count and perceived obstacles only"
+    unused = (
+        "--view left unused: further views join the node count, make their own cuts and join "
+        "perceived obstacles only"
+    )
     assert unused in notes

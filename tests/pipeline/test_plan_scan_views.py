@@ -193,9 +193,9 @@ def test_a_cane_the_capture_missed_is_cut_from_the_views(
         ]
 
     assert near_cut(_inputs(blind, views=())) == []
-    assert near_cut(_inputs(blind)) == []  # off by default
-    on = PlanningSettings.model_validate({"view_fusion": {"cuts": {"enabled": True}}})
-    fused = _inputs(blind, on)
+    off = PlanningSettings.model_validate({"view_fusion": {"cuts": {"enabled": False}}})
+    assert near_cut(_inputs(blind, off)) == []
+    fused = _inputs(blind)  # on by default
     (found,) = near_cut(fused)
     assert found.startswith(("left/pp", "up/pp"))
     target = next(t for t in fused.targets if t.id == found)

@@ -146,7 +146,10 @@ def test_the_perceived_world_has_what_the_description_holds(
         labels = {info.label for info in world.bodies.values()}
     assert "ground" not in kinds and kinds.count("trellis") == 2
     assert {"trellis capsule 0", "trellis box 0"} <= labels
-    assert kinds.count("cane") == len(canes)
+    # Each cane, and each node piece (a vine capsule with its cane's id), is wood of that cane.
+    nodes = description["vine"].get("capsules", [])
+    assert nodes and {n["cane_id"] for n in nodes} <= {c["id"] for c in canes}
+    assert kinds.count("cane") == len(canes) + len(nodes)
 
 
 def test_a_line_with_a_non_integer_id_is_wood_of_no_known_cane(

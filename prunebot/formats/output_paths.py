@@ -12,6 +12,7 @@ folder that is an existing file, and any output that lies under a file (`check_o
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -19,6 +20,19 @@ from prunebot.errors import InputOverwriteError, OutputPathError
 
 LabelledPaths = Mapping[str, Path | None] | Iterable[Path | None]
 """Paths, labelled (label -> path) or bare."""
+
+_UNSAFE_IN_FILE_NAMES = re.compile(r"[^A-Za-z0-9._-]")
+
+
+def file_name_part(text: str) -> str:
+    """`text` as a piece of one file name, never a path.
+
+    Every character but letters, digits, `.`, `_` and `-` becomes `_` (a cut id `left/pp3`
+    names the file `cut_left_pp3.png`, not a folder), and a leading `.` too (no hidden files,
+    no `..`).
+    """
+    safe = _UNSAFE_IN_FILE_NAMES.sub("_", text)
+    return "_" + safe[1:] if safe.startswith(".") else safe or "_"
 
 
 def refuse_input_overwrite(outputs: LabelledPaths, inputs: LabelledPaths) -> None:

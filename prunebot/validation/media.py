@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from prunebot.camera import CameraModel
+from prunebot.formats.output_paths import file_name_part
 from prunebot.formats.plan_folder import LoadedPlan
 from prunebot.progress import ProgressCallback, no_progress
 from prunebot.sim.render import render
@@ -88,11 +89,15 @@ def render_cuts(
     *,
     width: int = 480,
     height: int = 360,
-) -> list[Path]:
-    """One PNG per cut: the robot at the shear-close sample, seen from beside the shear."""
+) -> dict[str, Path]:
+    """One PNG per cut, by cut id: the robot at the shear-close sample, seen from beside the shear.
+
+    The file is `cut_<id>.png`, the id made safe for a file name (`file_name_part`; a second cut
+    whose id becomes the same name gets `_2`, ...).
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     results = {c.cut_id: c for c in report.cuts}
-    written = []
+    written: dict[str, Path] = {}
     for cut in plan.cuts:
         world.set_configuration(plan.q[plan.sample_at(cut.t_shear_close)])
         T = world.tcp_pose()
@@ -104,10 +109,19 @@ def render_cuts(
         text = f"cut {cut.id} (cane {cut.cane_id}) t={cut.t_shear_close:.2f}s " + (
             "PASS" if passed else "FAIL"
         )
-        path = out_dir / f"cut_{cut.id}.png"
+        path = _unused(out_dir, f"cut_{file_name_part(cut.id)}", set(written.values()))
         _save_png(_label(rgb, text, colour=PASS_RGB if passed else FAIL_RGB), path)
-        written.append(path)
+        written[cut.id] = path
     return written
+
+
+def _unused(out_dir: Path, stem: str, taken: set[Path]) -> Path:
+    """`out_dir / stem.png`, or with `_2`, `_3`, ... when another cut already took it."""
+    path, count = out_dir / f"{stem}.png", 1
+    while path in taken:
+        count += 1
+        path = out_dir / f"{stem}_{count}.png"
+    return path
 
 
 def plot_joints(
@@ -218,8 +232,8 @@ def write_media(
     plan, limits = validator.inputs.plan, validator.inputs.robot.limits
     started = time.perf_counter()
     files: dict[str, str] = {}
-    for path in render_cuts(validator.world, plan, report, out / "cuts"):
-        files[path.stem] = str(path)
+    for cut_id, path in render_cuts(validator.world, plan, report, out / "cuts").items():
+        files[f"cut_{cut_id}"] = str(path)
     joints = plot_joints(
         plan, limits.lower, limits.upper, limits.velocity, limits.acceleration, out / "joints.png"
     )

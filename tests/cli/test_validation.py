@@ -44,6 +44,23 @@ def test_validate_command_passes_a_clean_plan_with_media(
     assert (folder_digest(clean_plan_dir), folder_digest(scene_dir)) == before
 
 
+def test_a_cut_id_with_a_slash_names_a_file_not_a_folder(
+    clean_plan_dir: Path, scene_dir: Path, tmp_path: Path
+) -> None:
+    """A further view's cut (`left/pp3`) gets its picture as cuts/cut_left_pp3.png."""
+    plan_dir = tmp_path / "plan"
+    shutil.copytree(clean_plan_dir, plan_dir)
+    plan = json.loads((plan_dir / "plan.json").read_text())
+    first = plan["cuts"][0]["target"]["id"]
+    plan["cuts"][0]["target"]["id"] = f"left/{first}"
+    (plan_dir / "plan.json").write_text(json.dumps(plan))
+    out = tmp_path / "out"
+    assert run(["validate", str(plan_dir), "--scene", str(scene_dir), "--out", str(out)]) in (0, 1)
+    report = ValidationReport.load(out / "report.json")
+    picture = Path(report.media[f"cut_left/{first}"])
+    assert picture == out / "cuts" / f"cut_left_{first}.png" and picture.is_file()
+
+
 def test_validate_command_fails_the_blind_plan_with_status_1(
     blind_plan_dir: Path, scene_dir: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

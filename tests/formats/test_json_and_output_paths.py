@@ -18,6 +18,7 @@ from prunebot.formats.json_files import read_json, write_json
 from prunebot.formats.output_paths import (
     check_output_file,
     check_output_folder,
+    file_name_part,
     refuse_input_folder,
     refuse_input_overwrite,
 )
@@ -103,3 +104,12 @@ def test_strict_json_reading_names_the_non_finite_field(tmp_path: Path) -> None:
     path.write_text('{"cuts": [{"t": 1.0}, {"t": NaN}], "rate_hz": Infinity}')
     with pytest.raises(PlanFolderError, match=r"plan.json: cuts\[1\].t is nan; expected a finite"):
         read_json(path, what="plan file", error=PlanFolderError)
+
+
+def test_an_id_becomes_one_safe_piece_of_a_file_name() -> None:
+    assert file_name_part("left/pp3") == "left_pp3"
+    assert file_name_part("pp12") == "pp12"
+    assert file_name_part("../../etc") == "_._.._etc"
+    assert file_name_part(".hidden") == "_hidden"
+    assert file_name_part("a b\\c:d") == "a_b_c_d"
+    assert file_name_part("") == "_"

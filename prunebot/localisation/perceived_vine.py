@@ -34,12 +34,13 @@ local direction, centred on the node's mask centre lifted with the node's mask d
 behind the surface by its radius, as thick as the node's mask (the radius of the disc of its
 area) but at least `node_radius_ratio` (1.5) times the cane's radius (a node partly hidden
 behind other wood shows a smaller mask than it is), `node_length_fraction` of that radius long
-on each side. It carries
-its cane's id, so the exception zone of a cut on that cane exempts it near the cut and nowhere
-else; near the cut of another cane it is that cane's neighbour's swelling, in the way.
+on each side. It carries its cane's id, so the exception zone of a cut on that cane exempts it
+near the cut and nowhere else; near the cut of another cane it is a neighbour's swelling, in the
+way.
 
 The result is an obstacle description (`prunebot.formats.obstacles`: `version: 1`, `vine.canes`:
-id, radius, points), so real images get a collision scene; the trellis is not perceived.
+id, radius, points; `vine.capsules`: the node pieces), so real images get a collision scene; the
+trellis is not perceived.
 """
 
 from __future__ import annotations

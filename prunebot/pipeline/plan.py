@@ -345,9 +345,9 @@ def _view_cut_notes(observed: ObservedCuts) -> list[str]:
         count = _count(len(kept), "cut")
         notes.append(f"{count} on canes the capture did not see, from further views: {parts}")
     if uncertain:
-        parts = ", ".join(f"{c.target.id} ({', '.join(c.corroborated_by)})" for c, _ in uncertain)
+        parts = "; ".join(f"{c.target.id}: {r.removeprefix('uncertain: ')}" for c, r in uncertain)
         count = _count(len(uncertain), "cut")
-        notes.append(f"{count} of further views uncertain, too few views saw their wood: {parts}")
+        notes.append(f"{count} of further views left uncertain: {parts}")
     return notes
 
 

@@ -203,3 +203,9 @@ def test_a_cane_the_capture_missed_is_cut_from_the_views(
     assert target.cane_id in ids and target.cane_id.startswith(("left/", "up/"))
     (note,) = [n for n in fused.notes if "the capture did not see" in n]
     assert found in note
+    # Seen from its own view alone, the same cut is uncertain: not planned, and the plan says why.
+    view = found.split("/")[0]
+    alone = _inputs(blind, views=(blind / "views" / view,))
+    assert found not in [t.id for t in alone.targets]
+    (note,) = [n for n in alone.notes if "left uncertain" in n]
+    assert f"{found}: only {view} saw the wood of its cut region (2 views needed)" in note

@@ -44,6 +44,7 @@ from prunebot.localisation.depth_image import DepthImage
 from prunebot.localisation.mask_depth import DepthSamplingSettings, mask_depth
 from prunebot.localisation.perceived_vine import (
     CentreLine,
+    PerceivedVine,
     PerceivedVineSettings,
     perceive_vine,
 )
@@ -91,7 +92,9 @@ class NodeFusionSettings(Settings):
 class ViewGraph:
     """A further view, perceived: its plant graph with the depth and camera it was seen with.
 
-    `points`: the pruning points its own policy found on `graph` (for `view_cuts`).
+    `points`: the pruning points its own policy found on `graph` (for `view_cuts`); `vine`: its
+    canes' traced centre lines (`perceive_vine`), once something has traced them (the view cuts),
+    so the obstacles reuse them.
     """
 
     name: str
@@ -99,6 +102,13 @@ class ViewGraph:
     depth_m: DepthImage
     camera: CameraModel
     points: tuple[PruningPoint, ...] = ()
+    vine: PerceivedVine | None = None
+
+    def traced(self, settings: PerceivedVineSettings | None) -> PerceivedVine:
+        """`vine` when set (traced with the observation's settings), else traced now."""
+        if self.vine is not None:
+            return self.vine
+        return perceive_vine(self.graph, self.depth_m, self.camera, settings)
 
 
 @dataclass(frozen=True)

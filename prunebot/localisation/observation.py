@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -27,7 +27,11 @@ from prunebot.localisation.node_fusion import (
     ViewGraph,
     fuse_view_nodes,
 )
-from prunebot.localisation.perceived_vine import PerceivedVineSettings, perceive_vine
+from prunebot.localisation.perceived_vine import (
+    PerceivedVine,
+    PerceivedVineSettings,
+    perceive_vine,
+)
 from prunebot.localisation.view_cuts import ViewCuts, ViewCutSettings, view_cuts
 from prunebot.native_output import quiet_native_stderr
 from prunebot.perception.coco import load_coco
@@ -102,6 +106,8 @@ class ObservedCuts:
         fused_nodes: the nodes the capture missed that further views saw.
         view_cuts: the further views' cuts on canes the capture did not see, kept and
             uncertain.
+        capture_vine: the capture's canes traced (`perceive_vine`, on the fused graph) when the
+            view cuts needed them, so the obstacles reuse them; None otherwise.
 
     """
 
@@ -111,6 +117,7 @@ class ObservedCuts:
     views: tuple[ViewGraph, ...] = ()
     fused_nodes: tuple[FusedNode, ...] = ()
     view_cuts: ViewCuts = field(default_factory=ViewCuts)
+    capture_vine: PerceivedVine | None = None
 
 
 def observe_cuts(
@@ -158,17 +165,18 @@ def observe_cuts(
     )
     progress("localisation", 1, 1)
     times["localisation"] = time.perf_counter() - middle
-    from_views = ViewCuts()
+    from_views, traced = ViewCuts(), None
     cuts_from_views = cuts_from_views or ViewCutSettings()
     if seen and cuts_from_views.enabled:
         begun = time.perf_counter()
         traced = perceive_vine(
             perceived.graph, observation.depth_m, observation.camera, centre_lines
         )
+        seen = tuple(replace(view, vine=view.traced(centre_lines)) for view in seen)
         lines = [(line.points_base, line.radius_m) for line in traced.lines]
-        from_views = view_cuts(lines, seen, localisation, cuts_from_views, centre_lines)
+        from_views = view_cuts(lines, seen, localisation, cuts_from_views)
         times["view cuts"] = time.perf_counter() - begun
-    return ObservedCuts(perceived, localised, times, seen, fused, from_views)
+    return ObservedCuts(perceived, localised, times, seen, fused, from_views, traced)
 
 
 def perceive_views(

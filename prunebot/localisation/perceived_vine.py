@@ -148,6 +148,18 @@ class CentreLine:
     radius_m: float
     pixels: np.ndarray
 
+    @property
+    def seen(self) -> np.ndarray:
+        """Which points the image saw (not continued beyond its border), shape (n,) bool."""
+        seen: np.ndarray = np.isfinite(self.pixels[:, 0])
+        return seen
+
+    @property
+    def seen_points_base(self) -> np.ndarray:
+        """The points the image saw [m], base frame, shape (k, 3)."""
+        points: np.ndarray = self.points_base[self.seen]
+        return points
+
 
 @dataclass(frozen=True)
 class BasePiece:

@@ -46,7 +46,7 @@ from prunebot.formats.targets import CutTarget
 from prunebot.geometry import arc_length_at, distance_to_polyline
 from prunebot.localisation.localise import LocalisationSettings, localise
 from prunebot.localisation.node_fusion import ViewGraph, view_node_centres
-from prunebot.localisation.perceived_vine import PerceivedVineSettings, perceive_vine
+from prunebot.localisation.perceived_vine import PerceivedVineSettings
 from prunebot.settings import Settings
 
 _STRETCH_STEP_M = 0.005
@@ -143,7 +143,8 @@ def view_cuts(
 ) -> ViewCuts:
     """The further views' cuts on wood the capture did not see (module docstring).
 
-    `centre_lines`: how the views' canes are traced for the corroboration.
+    The corroboration uses each view's traced canes (`ViewGraph.vine`, else traced here with
+    `centre_lines`).
     """
     if not settings.enabled:
         return ViewCuts()
@@ -231,13 +232,8 @@ def _found_cuts(
 
 def _seen_lines(view: ViewGraph, centre_lines: PerceivedVineSettings | None) -> list[CaneLine]:
     """The view's traced centre lines, only the stretches its image saw (base frame)."""
-    traced = perceive_vine(view.graph, view.depth_m, view.camera, centre_lines)
-    lines = []
-    for line in traced.lines:
-        seen = line.points_base[np.isfinite(line.pixels[:, 0])]
-        if len(seen) >= 2:
-            lines.append((seen, line.radius_m))
-    return lines
+    lines = [(line.seen_points_base, line.radius_m) for line in view.traced(centre_lines).lines]
+    return [(points, radius) for points, radius in lines if len(points) >= 2]
 
 
 def _corroborates(target: CutTarget, lines: Sequence[CaneLine], settings: ViewCutSettings) -> bool:
@@ -247,15 +243,13 @@ def _corroborates(target: CutTarget, lines: Sequence[CaneLine], settings: ViewCu
     region = target.cut_region
     lo, hi = region.interval_m
     count = max(1, int(np.ceil((hi - lo) / _STRETCH_STEP_M)) + 1)
-    near = 0
-    for s_m in np.linspace(lo, hi, count):
-        point = region.point_at(float(s_m))[None, :]
-        reach = region.radius_at(float(s_m)) + settings.corroboration_m
-        near += any(
-            float(distance_to_polyline(point, points)[0]) <= reach + radius
-            for points, radius in lines
-        )
-    return near >= settings.corroborated_fraction * count
+    arcs = np.linspace(lo, hi, count)
+    points = np.array([region.point_at(float(s)) for s in arcs])
+    reach = np.interp(arcs, region.arc_lengths_m, region.radius_m) + settings.corroboration_m
+    near = np.zeros(count, dtype=bool)
+    for line, radius in lines:
+        near |= distance_to_polyline(points, line) <= reach + radius
+    return int(near.sum()) >= settings.corroborated_fraction * count
 
 
 def on_obstacle_canes(

@@ -91,8 +91,8 @@ def view_canes(view: str, vine: PerceivedVine) -> ViewCanes:
     """
     entries: list[dict[str, Any]] = []
     for line in vine.lines:
-        seen = np.isfinite(line.pixels[:, 0])
-        entries.append(_entry(str(line.item_id), line.radius_m, line.points_base[seen]))
+        seen = line.seen
+        entries.append(_entry(str(line.item_id), line.radius_m, line.seen_points_base))
         index = np.flatnonzero(seen)
         if index.size == 0:
             continue

@@ -209,15 +209,15 @@ def _scene_obstacles(source: ObstacleRequest) -> ObstacleScene:
 
 def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
     settings = source.request.settings
-    vine = perceive_vine(
-        source.observed.perception.graph,
-        source.observation.depth_m,
-        source.observation.camera,
-        settings.perceived_vine,
-    )
-    seen = [
-        (line.points_base[np.isfinite(line.pixels[:, 0])], line.radius_m) for line in vine.lines
-    ]
+    vine = source.observed.capture_vine
+    if vine is None:
+        vine = perceive_vine(
+            source.observed.perception.graph,
+            source.observation.depth_m,
+            source.observation.camera,
+            settings.perceived_vine,
+        )
+    seen = [(line.seen_points_base, line.radius_m) for line in vine.lines]
     images = [(source.observation.depth_m, source.observation.camera)] + [
         (view.depth_m, view.camera) for view in source.observed.views
     ]
@@ -243,10 +243,7 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
 def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
     """The canes each further view perceives (its plant graph, then `perceive_vine`)."""
     settings = source.request.settings.perceived_vine
-    return [
-        view_canes(view.name, perceive_vine(view.graph, view.depth_m, view.camera, settings))
-        for view in source.observed.views
-    ]
+    return [view_canes(view.name, view.traced(settings)) for view in source.observed.views]
 
 
 def _node_notes(observed: ObservedCuts) -> list[str]:

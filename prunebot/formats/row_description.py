@@ -1,7 +1,8 @@
 """The row description: a block's trellis as a grower measures it once (YAML, config/row.yaml).
 
-Wires (2.5 mm) are nearly invisible to a depth camera and posts are fixed infrastructure, so
-the planner takes them from this description rather than from perception
+Wires (2.5 mm) are nearly invisible to a depth camera, and posts and trunks are fixed
+infrastructure that often stands outside the camera's view, so the planner takes them from this
+description rather than from perception
 (`prunebot.planning.trellis_obstacles`). The shipped config/row.yaml describes the simulator's
 default trellis (`prunebot.sim.vine_settings.TrellisSettings`).
 
@@ -18,7 +19,13 @@ File format, `version: 1`, every length in metres:
 - `posts` (optional): `spacing_m` (>= `MIN_POST_SPACING_M`), `first_m` (the first post's
   position along the row, inside the extent), `width_m` (side of the square cross-section),
   `height_m` (above the ground), `lateral_m` (default 0); posts stand at first_m + k spacing_m
-  up to `row.end_m`.
+  up to `row.end_m`;
+- `trunks` (list, default none): the vines' trunks as surveyed once (they stand for decades,
+  like the posts), each a vertical cylinder from the ground that holds the trunk, its lean
+  included: `along_m` (row frame y, inside the extent), `lateral_m` (default 0), `diameter_m`
+  (> 0, at most `MAX_TRUNK_DIAMETER_M`) and `height_m` (its top above the ground: where the
+  trunk turns into the cordon arms, below the spurs). The cordon arms and the canes are
+  perceived, not described.
 Unknown keys, numbers that are not finite and values out of range are errors naming the key
 (`prunebot.settings`): `load_row_description` raises `ConfigError` in one line.
 
@@ -43,6 +50,9 @@ MAX_ROW_COORDINATE_M = 5000.0
 
 MAX_WIRE_DIAMETER_M = 0.05
 """Largest wire diameter [m] (trellis wire is 2-4 mm; a rope or cable stays well below)."""
+
+MAX_TRUNK_DIAMETER_M = 0.5
+"""Largest trunk cylinder diameter [m] (an old vine's trunk is 5-15 cm thick)."""
 
 MIN_POST_SPACING_M = 0.1
 """Smallest post spacing [m] (`prunebot.sim.vine_settings.MIN_LAYOUT_SPACING_M`)."""
@@ -84,6 +94,15 @@ class PostRow(Settings):
     lateral_m: LateralM = 0.0
 
 
+class Trunk(Settings):
+    """One vine's trunk: a vertical cylinder from the ground to `height_m` [m], row frame."""
+
+    along_m: RowCoordinateM
+    lateral_m: LateralM = 0.0
+    diameter_m: Annotated[float, Field(gt=0.0, le=MAX_TRUNK_DIAMETER_M)]
+    height_m: HeightM
+
+
 class RowDescription(Settings):
     """A row's trellis in the row frame (see the module docstring for the file format)."""
 
@@ -93,6 +112,7 @@ class RowDescription(Settings):
     row: RowExtent
     wires: tuple[WireLine, ...] = ()
     posts: PostRow | None = None
+    trunks: tuple[Trunk, ...] = ()
 
     @model_validator(mode="after")
     def _check(self) -> RowDescription:
@@ -107,6 +127,12 @@ class RowDescription(Settings):
                 f"posts.first_m ({self.posts.first_m}) must lie within the row, "
                 f"[{self.row.start_m}, {self.row.end_m}]"
             )
+        for k, trunk in enumerate(self.trunks):
+            if not self.row.start_m <= trunk.along_m <= self.row.end_m:
+                raise ValueError(
+                    f"trunks[{k}].along_m ({trunk.along_m}) must lie within the row, "
+                    f"[{self.row.start_m}, {self.row.end_m}]"
+                )
         return self
 
     def post_indices(self, low_m: float, high_m: float) -> range:

@@ -77,6 +77,7 @@ from prunebot.settings import (
     shipped_settings_path,
     validate_settings,
 )
+from prunebot.sim.vine_model import VineModel
 from prunebot.sim.vine_settings import SimSettings
 from prunebot.validation.settings import ValidationSettings
 
@@ -755,10 +756,15 @@ def _plan(
         obstacles=settings.options.obstacles,
         perception=settings.perception,
         robot=robot,
-        row=sim_row_description(settings.sim.vine.trellis),
+        row=sim_row_description(settings.sim.vine.trellis, _scene_vine(scene_dir)),
         moved_views=moved_views,
     )
     return run_plan(request, plan_dir, exclude=exclude, progress=progress)
+
+
+def _scene_vine(scene_dir: Path) -> VineModel:
+    """The simulated vine, for its trunk: surveyed once like the trellis, never perceived."""
+    return VineModel.from_dict(SimScene.load(scene_dir).vine_document, source=str(scene_dir))
 
 
 def _station_planning(settings: DemoSettings) -> PlanningSettings:

@@ -478,9 +478,9 @@ def with_trellis(
 ) -> tuple[VineObstacles, list[str]]:
     """`obstacles` with the request's trellis when `source` takes one, and a note saying so.
 
-    The trellis (`trellis_obstacles`: the row description's wires and posts near the base) is
-    placed by `request.row_pose`, else by the scene folder's `T_base_row`; with neither, or with
-    `request.trellis` off, it is left out and the note says why.
+    The trellis (`trellis_obstacles`: the row description's wires, posts and trunks near the
+    base) is placed by `request.row_pose`, else by the scene folder's `T_base_row`; with
+    neither, or with `request.trellis` off, it is left out and the note says why.
     """
     if source not in TRELLIS_SOURCES:
         return obstacles, []
@@ -496,10 +496,12 @@ def with_trellis(
         ]
     row = request.row if request.row is not None else load_row_description()
     built = trellis_obstacles(row, T_base_row)
+    parts = [_count(len(built.wires), "wire"), _count(len(built.posts), "post")]
+    if built.trunks:
+        parts.append(_count(len(built.trunks), "trunk"))
     note = (
-        f"trellis from the row description: {_count(len(built.wires), 'wire')} and "
-        f"{_count(len(built.posts), 'post')} within {TRELLIS_CROP_RADIUS_M:g} m of the base "
-        f"({_count(len(built.obstacles), 'piece')})"
+        f"trellis from the row description: {', '.join(parts[:-1])} and {parts[-1]} within "
+        f"{TRELLIS_CROP_RADIUS_M:g} m of the base ({_count(len(built.obstacles), 'piece')})"
     )
     return obstacles.merged(built.obstacles), [note]
 

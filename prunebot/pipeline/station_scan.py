@@ -8,7 +8,8 @@
    axis, and takes the arrival view there (rendered before the scan views, written to
    arrival/ beside the capture, not one of the scene's views: perception does not use it).
    The move on to the capture configuration is checked against what is known then: the
-   simulated row's trellis as a grower measures it once (`sim_row_description`), the ground,
+   simulated row's trellis and the vine's trunk as a grower measures them once
+   (`sim_row_description`), the ground,
    and the surface the arrival view's depth image saw (`depth_surface_obstacles`, 1 cm
    cells). When that move is not free the capture is rendered again from the travel
    configuration, the arrival view is dropped and the scene's capture configuration is the
@@ -35,7 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from prunebot.formats.json_files import write_json
-from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, WireLine
+from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, Trunk, WireLine
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
@@ -53,6 +54,7 @@ from prunebot.planning.trellis_obstacles import trellis_obstacles
 from prunebot.planning.vine_obstacles import VineObstacles, floor_piece
 from prunebot.robot.model import Robot
 from prunebot.sim.growth import build_trellis
+from prunebot.sim.vine_model import Cordon, VineModel
 from prunebot.sim.vine_settings import SimSettings, TrellisSettings
 
 if TYPE_CHECKING:
@@ -93,7 +95,9 @@ def simulate_station(
                 taken[0] = _with_view(taken[0], sim, robot, view.name, view.q)
                 return _surface(taken[0].views[-1])
 
-            plan = plan_station_scan(robot, capture.q_capture, sim, planning, seen=seen, look=look)
+            plan = plan_station_scan(
+                robot, capture.q_capture, sim, planning, seen=seen, look=look, vine=capture.vine
+            )
             capture = taken[0]
         plan = plan.with_arrival(arrival)
     finally:
@@ -126,7 +130,7 @@ def _arrive(
     if isinstance(q_travel, str):
         return capture, sim, Arrival(None, problem=q_travel)
     arrived = _with_view(capture, sim, robot, ARRIVAL_VIEW, q_travel)
-    known = station_obstacles(sim).merged(_surface(arrived.views[-1]))
+    known = station_obstacles(sim, capture.vine).merged(_surface(arrived.views[-1]))
     checker = CollisionChecker.from_settings(robot, known, planning.collision)
     limits, dt, step = _move_timing(robot, planning)
     arrival = plan_arrival(
@@ -160,10 +164,10 @@ def _surface(view: SimView) -> VineObstacles:
     return depth_surface_obstacles(view.depth_m, view.camera, name=f"{view.name} surface")
 
 
-def station_obstacles(sim: SimSettings) -> VineObstacles:
-    """What is known at a station before any image: the row's trellis and the ground."""
+def station_obstacles(sim: SimSettings, vine: VineModel | None = None) -> VineObstacles:
+    """What is known at a station before any image: the row's trellis, the trunk, the ground."""
     T_base_row = sim.scene.T_base_row.matrix()
-    row = sim_row_description(sim.vine.trellis)
+    row = sim_row_description(sim.vine.trellis, vine)
     return trellis_obstacles(row, T_base_row).obstacles.merged(
         VineObstacles((floor_piece(float(T_base_row[2, 3])),))
     )
@@ -177,14 +181,16 @@ def plan_station_scan(
     *,
     seen: VineObstacles | None = None,
     look: Callable[[PlannedView], VineObstacles] | None = None,
+    vine: VineModel | None = None,
 ) -> ScanPlan:
     """The scan views of `planning.scan`, checked against what is known at the capture.
 
-    That is the row's trellis, the ground and `seen` (the capture's depth surface,
-    `depth_surface_obstacles`, with the arrival view's). `look` takes a view once it is reached
-    and returns what it saw (its depth surface): the moves after it are checked against that too.
+    That is the row's trellis (with `vine`'s trunk), the ground and `seen` (the capture's depth
+    surface, `depth_surface_obstacles`, with the arrival view's). `look` takes a view once it is
+    reached and returns what it saw (its depth surface): the moves after it are checked against
+    that too.
     """
-    obstacles = station_obstacles(sim)
+    obstacles = station_obstacles(sim, vine)
     if seen is not None:
         obstacles = obstacles.merged(seen)
     c = planning.collision
@@ -218,11 +224,12 @@ def _move_timing(robot: Robot, planning: PlanningSettings) -> tuple[Limits, floa
     return timing.limits(robot.limits), 1.0 / timing.rate_for(robot.name), step
 
 
-def sim_row_description(trellis: TrellisSettings) -> RowDescription:
+def sim_row_description(trellis: TrellisSettings, vine: VineModel | None = None) -> RowDescription:
     """The row description of the simulated trellis, as a grower measures the block once.
 
     The wires and posts `build_trellis` makes of `trellis` (a preset's stake, a row without
-    wires), in the row frame; the planner places them by each station's `T_base_row`.
+    wires), in the row frame, and the trunk of `vine` (`sim_trunk`), when given; the planner
+    places them by each station's `T_base_row`.
     """
     built = build_trellis(trellis)
     wires = tuple(
@@ -240,4 +247,37 @@ def sim_row_description(trellis: TrellisSettings) -> RowDescription:
             lateral_m=first.x_m,
         )
     half = trellis.row_length_m / 2.0
-    return RowDescription(row=RowExtent(start_m=-half, end_m=half), wires=wires, posts=posts)
+    trunks = () if vine is None else tuple(t for c in vine.cordons if (t := sim_trunk(c)))
+    return RowDescription(
+        row=RowExtent(start_m=-half, end_m=half), wires=wires, posts=posts, trunks=trunks
+    )
+
+
+TRUNK_MIN_RISE = 0.7
+"""A step of a cordon's centre line that rises at least this much per metre is still the trunk."""
+
+
+def sim_trunk(cordon: Cordon) -> Trunk | None:
+    """The trunk a cordon arm rises from the ground with, as a surveyed cylinder; None if none.
+
+    The trunk is the arm's centre line from its foot (on the ground) up to its first step that
+    rises less than `TRUNK_MIN_RISE` per metre (where it turns along the wire). The cylinder
+    stands on the trunk's foot and holds every point of that stretch with its radius.
+    """
+    points, radii = cordon.tube.points, cordon.tube.radii
+    if len(points) < 2 or points[0, 2] > 2.0 * float(radii[0]):
+        return None
+    steps = np.diff(points, axis=0)
+    rising = steps[:, 2] >= TRUNK_MIN_RISE * np.linalg.norm(steps, axis=1)
+    end = int(np.argmin(rising)) if not rising.all() else len(steps)
+    if end == 0:
+        return None
+    stretch, widths = points[: end + 1], radii[: end + 1]
+    foot = stretch[0, :2]
+    reach = np.linalg.norm(stretch[:, :2] - foot, axis=1) + widths
+    return Trunk(
+        along_m=float(foot[1]),
+        lateral_m=float(foot[0]),
+        diameter_m=float(2.0 * reach.max()),
+        height_m=float(stretch[-1, 2]),
+    )

@@ -69,6 +69,23 @@ def test_a_valid_file_loads_and_places_the_posts(tmp_path: Path) -> None:
     assert _all_posts_m(row) == [1.0, 7.0, 13.0, 19.0]
     assert list(row.post_indices(6.5, 13.0)) == [1, 2]
     assert list(row.post_indices(-5.0, 0.5)) == []
+    assert row.trunks == ()
+
+
+def test_trunks_load_with_their_cylinders(tmp_path: Path) -> None:
+    data = {
+        "version": 1,
+        "row": {"start_m": 0.0, "end_m": 20.0},
+        "trunks": [
+            {"along_m": 1.2, "diameter_m": 0.12, "height_m": 0.9},
+            {"along_m": 2.4, "lateral_m": 0.02, "diameter_m": 0.1, "height_m": 0.85},
+        ],
+    }
+    row = load_row_description(_write(tmp_path, data))
+    assert [(t.along_m, t.lateral_m, t.diameter_m, t.height_m) for t in row.trunks] == [
+        (1.2, 0.0, 0.12, 0.9),
+        (2.4, 0.02, 0.1, 0.85),
+    ]
 
 
 @pytest.mark.parametrize(
@@ -83,6 +100,15 @@ def test_a_valid_file_loads_and_places_the_posts(tmp_path: Path) -> None:
         (lambda d: d["posts"].update(first_m=9.0), "posts.first_m"),
         (lambda d: d["wires"][2].update(name="cordon"), "'cordon'"),
         (lambda d: d["posts"].update(spacing_m=0.01), "posts.spacing_m"),
+        (
+            lambda d: d.update(trunks=[{"along_m": 0.0, "diameter_m": 0.0, "height_m": 1.0}]),
+            "trunks.0.diameter_m",
+        ),
+        (lambda d: d.update(trunks=[{"along_m": 0.0, "diameter_m": 0.1}]), "trunks.0.height_m"),
+        (
+            lambda d: d.update(trunks=[{"along_m": 99.0, "diameter_m": 0.1, "height_m": 1.0}]),
+            "trunks[0].along_m",
+        ),
     ],
 )
 def test_a_bad_value_or_unknown_key_is_one_line_naming_it(

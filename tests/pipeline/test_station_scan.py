@@ -6,15 +6,23 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from prunebot.camera import CameraModel
 from prunebot.formats.scene_folder import SimScene
-from prunebot.pipeline.station_scan import SCAN_FILE, simulate_station
+from prunebot.pipeline.station_scan import (
+    SCAN_FILE,
+    sim_row_description,
+    sim_trunk,
+    simulate_station,
+)
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.scan_views import ARRIVAL_VIEW, ScanSettings
 from prunebot.robot.model import Robot
 from prunebot.settings import load_settings
 from prunebot.sim.generate import capture_configuration
+from prunebot.sim.growth import grow_vine
+from prunebot.sim.vine_settings import SimSettings
 from tests.sim.conftest import small_settings
 
 
@@ -81,3 +89,25 @@ def test_no_arrival_no_scan_file(ur5: Robot, tmp_path: Path) -> None:
     planning = planning.model_copy(update={"scan": ScanSettings(arrival_back_m=0.0)})
     _, plan = simulate_station(4, ur5, small_settings(), planning, tmp_path)
     assert plan.arrival is None and not (tmp_path / SCAN_FILE).exists()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_the_surveyed_trunk_holds_the_simulated_trunk(seed: int) -> None:
+    settings = SimSettings().vine
+    vine = grow_vine(settings, seed=seed, with_nodes=False)
+    trunks = sim_row_description(settings.trellis, vine).trunks
+    assert len(trunks) == 1  # the first arm rises from the ground; the second leaves the head
+    assert sim_trunk(vine.cordons[1]) is None
+    trunk = trunks[0]
+    wire = settings.trellis.cordon_wire_height_m
+    assert wire - 0.1 < trunk.height_m < wire + 0.05
+    tube = vine.cordons[0].tube
+    rise = int(np.argmax(tube.points[:, 2] > trunk.height_m))  # the trunk up to its top
+    below = np.arange(len(tube.points)) < rise
+    assert rise > 10
+    off_axis = np.hypot(
+        tube.points[below, 0] - trunk.lateral_m, tube.points[below, 1] - trunk.along_m
+    )
+    assert np.all(off_axis + tube.radii[below] <= trunk.diameter_m / 2.0 + 1e-9)
+    assert trunk.diameter_m < 2.5 * 2.0 * tube.radii[below].max()  # a fit, not a wall
+    assert sim_row_description(settings.trellis).trunks == ()

@@ -79,6 +79,25 @@ def test_posts_stand_where_the_spacing_puts_them() -> None:
     assert not middle.exemptible
 
 
+def test_a_trunk_is_a_vertical_capsule_between_the_ground_and_its_top() -> None:
+    trunks = [
+        {"along_m": 0.0, "lateral_m": 0.02, "diameter_m": 0.12, "height_m": 0.9},
+        {"along_m": 30.0, "diameter_m": 0.12, "height_m": 0.9},  # far beyond the crop
+    ]
+    row = RowDescription.model_validate({**ROW.model_dump(), "trunks": trunks})
+    found = trellis_obstacles(row, T_BASE_ROW)
+    assert found.trunks == (0,)
+    pieces = _pieces("trunk/", found)
+    assert pieces and all(p.name.startswith("trunk/0/") and not p.exemptible for p in pieces)
+    ends = np.array([_segment(p) for p in pieces]).reshape(-1, 3)
+    # Row (x, y) = (0.02, 0) is base (0.7, 0.42): the capsule's caps touch the ground and the top.
+    assert ends[:, :2] == pytest.approx(np.tile([0.7, 0.42], (len(ends), 1)))
+    assert ends[:, 2].min() - 0.06 == pytest.approx(-0.8)
+    assert ends[:, 2].max() + 0.06 == pytest.approx(-0.8 + 0.9)
+    assert all(p.radius == pytest.approx(0.06) for p in pieces)
+    assert all(np.linalg.norm(b - a) <= 0.1 + 1e-9 for a, b in (_segment(p) for p in pieces))
+
+
 def test_the_crop_keeps_the_piece_count_small_for_a_long_row() -> None:
     long_row = ROW.model_copy(update={"row": ROW.row.model_copy(update={"end_m": 4000.0})})
     found = trellis_obstacles(long_row, T_BASE_ROW)

@@ -32,7 +32,8 @@ eroded by a window no smaller than the footprint (a superset: only ever more con
 Surface points (every `pixel_stride`-th pixel on both axes, back-projected) mark their voxels
 OCCUPIED. Several views fuse: OCCUPIED in any view wins, then FREE in any view, else UNKNOWN.
 `EmptySpace` asks the same free-space test of any cubes, without a map or an envelope (the
-stretches of cane a scan view guessed, `prunebot.localisation.view_fusion`).
+stretches of cane a scan view guessed, `prunebot.localisation.view_fusion`); `LookedAt` asks
+whether an image's rays reached points at all (the wood another station saw).
 
 The planner's collision pieces are made from the map by `prunebot.planning.occupancy_obstacles`;
 `voxels_near` picks the voxels near the cuts that it keeps apart (exemptible at a cut) and
@@ -381,6 +382,38 @@ class EmptySpace:
         for tables, camera in self._views:
             free |= _seen_free(tables, camera, np.eye(4), centres, side_m, self.settings)
         return free
+
+
+class LookedAt:
+    """Where depth images looked: the points some image's rays reached, asked of many points.
+
+    A point (with a radius: a sample of a cane's centre line) was looked at by a view when it
+    projects into the image, the pixel there has depth, and that depth lies no nearer than the
+    point's near side less `margin_m`: the view saw the wood there, or empty space through it,
+    and neither a hole nor nearer wood hid it. Wood seen from elsewhere (another station of the
+    platform) that lies where this station's images looked is theirs to show
+    (`prunebot.localisation.view_fusion`).
+    """
+
+    def __init__(self, views: Sequence[tuple[DepthImage, CameraModel]], margin_m: float) -> None:
+        for depth_m, camera in views:
+            check_depth_fits(depth_m, camera, source="looked-at depth")
+        self._views = list(views)
+        self.margin_m = margin_m
+
+    def points_looked_at(self, points_base: np.ndarray, radius_m: float) -> np.ndarray:
+        """Which points (N, 3) [m], base frame, with radius `radius_m` [m] a view looked at."""
+        points = np.asarray(points_base, dtype=float).reshape(-1, 3)
+        looked = np.zeros(len(points), dtype=bool)
+        for depth_m, camera in self._views:
+            pixels, z = camera.project(points)
+            rows = np.flatnonzero((z > _NEAREST_Z_M) & camera.in_image(pixels))
+            u = np.clip(np.rint(pixels[rows, 0]).astype(int), 0, camera.width - 1)
+            v = np.clip(np.rint(pixels[rows, 1]).astype(int), 0, camera.height - 1)
+            depth = depth_m[v, u]
+            reached = np.isfinite(depth) & (depth >= z[rows] - radius_m - self.margin_m)
+            looked[rows[reached]] = True
+        return looked
 
 
 def _seen_free(

@@ -21,6 +21,12 @@ lines to the capture's obstacle description:
   (`prunebot.localisation.occupancy.EmptySpace`): a view turned away from the capture continues
   a cane straight beyond its border, right beside the capture's cuts, through space the capture
   saw empty;
+- a view taken from another base pose (an earlier station of the platform, `from_elsewhere`)
+  fills in only what this station's images could not show: its samples where the capture or a
+  scan view of this station looked (`prunebot.localisation.occupancy.LookedAt`: the image's
+  ray reached the sample, within `tolerance_m`) count as explained. That view saw the wood
+  obliquely and from further away: its line of a cane this station saw can lie beyond the
+  tolerance from this station's line of it, a second obstacle beside a target;
 - each run of unexplained samples, with one explained sample either side where there is one so
   the added piece meets the wood it continues, is added as a cane `<view>/<id>.<k>` with the
   view's radius.
@@ -47,7 +53,7 @@ from pydantic import Field
 
 from prunebot.geometry import distance_to_polyline, nearest_on_polyline
 from prunebot.localisation.node_fusion import NodeFusionSettings
-from prunebot.localisation.occupancy import EmptySpace
+from prunebot.localisation.occupancy import EmptySpace, LookedAt
 from prunebot.localisation.perceived_vine import PerceivedVine, obstacle_entry
 from prunebot.localisation.view_cuts import ViewCutSettings
 from prunebot.settings import Settings
@@ -76,10 +82,13 @@ class ViewCanes:
     """The obstacle description's canes (`vine.canes` entries) one view perceived.
 
     An entry with `"guess": True` is a stretch the view did not see (`view_canes`).
+    `from_elsewhere`: the view was taken from another base pose (an earlier station of the
+    platform): its wood joins only where this station's images did not look (`fuse_descriptions`).
     """
 
     view: str
     canes: Sequence[dict[str, Any]]
+    from_elsewhere: bool = False
 
 
 def view_canes(view: str, vine: PerceivedVine) -> ViewCanes:
@@ -133,6 +142,7 @@ def fuse_descriptions(
     *,
     observed: Sequence[tuple[np.ndarray, float]] | None = None,
     empty_space: EmptySpace | None = None,
+    looked_at: LookedAt | None = None,
 ) -> FusedDescription:
     """`capture` (an obstacle description) with the wood only the `views` saw (module docstring).
 
@@ -142,6 +152,10 @@ def fuse_descriptions(
     entries) are explained by any line. None: every line of `capture` is seen.
     `empty_space`: where the depth images (the capture's and the views') saw empty space, which
     removes a view's guesses; None: nothing is removed so.
+    `looked_at`: where this station's own images (the capture's and its scan views') looked; a
+    view `from_elsewhere` adds nothing there, seen or guessed: this station saw that space
+    itself, nearer and square on, and another station's line of the same wood, seen obliquely
+    from further away, would stand beside it. None: such views join like the others.
     """
     every = [_line(c) for c in capture["vine"]["canes"]]
     if observed is None:
@@ -159,7 +173,8 @@ def fuse_descriptions(
             explaining = seen + guessed if guess else seen
             carving = empty_space if guess else None
             rivals = [line for c, line in view_lines if c is not cane and len(line)]
-            runs = _unexplained_runs(cane, explaining, settings, carving, rivals)
+            looked = looked_at if view.from_elsewhere else None
+            runs = _unexplained_runs(cane, explaining, settings, carving, rivals, looked)
             for k, points in enumerate(runs):
                 entry = {
                     "id": f"{view.view}/{cane['id']}.{k}",
@@ -184,8 +199,11 @@ def _unexplained_runs(
     settings: ViewFusionSettings,
     empty_space: EmptySpace | None = None,
     rivals: Sequence[np.ndarray] = (),
+    looked_at: LookedAt | None = None,
 ) -> list[np.ndarray]:
     """The stretches of `cane` no kept line explains and no image saw empty, as (K >= 2, 3).
+
+    With `looked_at`, what those images looked at counts as explained too.
 
     A kept line explains a sample within the reach when, where it passes the sample, `cane` is
     the view's nearest line: none of `rivals` (the view's other seen lines) lies nearer there.
@@ -201,6 +219,8 @@ def _unexplained_runs(
     else:
         side_m = 2.0 * (radius + settings.guess_clearance_m)
         explained = empty_space.cubes_seen_free(points, side_m)
+    if looked_at is not None:
+        explained |= looked_at.points_looked_at(points, radius)
     lo, hi = points.min(axis=0), points.max(axis=0)
     for line, line_radius in kept:
         if len(line) == 0:

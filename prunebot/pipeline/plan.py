@@ -43,7 +43,7 @@ from prunebot.formats.targets import CutTarget, load_targets, save_targets
 from prunebot.formats.view_folder import ViewFolder
 from prunebot.localisation.localise import Localisation
 from prunebot.localisation.observation import Observation, ObservedCuts, observe_cuts
-from prunebot.localisation.occupancy import EmptySpace, build_occupancy, vine_envelope
+from prunebot.localisation.occupancy import EmptySpace, LookedAt, build_occupancy, vine_envelope
 from prunebot.localisation.perceived_vine import perceive_vine
 from prunebot.localisation.view_cuts import on_obstacle_canes
 from prunebot.localisation.view_fusion import (
@@ -218,15 +218,20 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
             settings.perceived_vine,
         )
     seen = [(line.seen_points_base, line.radius_m) for line in vine.lines]
+    elsewhere = {moved.name for moved in source.request.moved_views}
     images = [(source.observation.depth_m, source.observation.camera)] + [
         (view.depth_m, view.camera) for view in source.observed.views
     ]
+    own = [(source.observation.depth_m, source.observation.camera)] + [
+        (view.depth_m, view.camera) for view in source.observed.views if view.name not in elsewhere
+    ]
     fused = fuse_descriptions(
         vine.description(),
-        _view_canes(source),
+        _view_canes(source, elsewhere),
         settings.view_fusion,
         observed=seen,
         empty_space=EmptySpace(images, settings.occupancy),
+        looked_at=LookedAt(own, settings.view_fusion.tolerance_m) if elsewhere else None,
     )
     description, notes = fused.description, _fusion_notes(fused.added)
     obstacles = obstacles_from_description(
@@ -240,10 +245,18 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
     return ObstacleScene(obstacles, description, tuple(notes))
 
 
-def _view_canes(source: ObstacleRequest) -> list[ViewCanes]:
-    """The canes each further view perceives (its plant graph, then `perceive_vine`)."""
+def _view_canes(source: ObstacleRequest, elsewhere: set[str]) -> list[ViewCanes]:
+    """The canes each further view perceives (its plant graph, then `perceive_vine`).
+
+    The views named in `elsewhere` were taken from other base poses (`from_elsewhere`).
+    """
     settings = source.request.settings.perceived_vine
-    return [view_canes(view.name, view.traced(settings)) for view in source.observed.views]
+    return [
+        dataclasses.replace(
+            view_canes(view.name, view.traced(settings)), from_elsewhere=view.name in elsewhere
+        )
+        for view in source.observed.views
+    ]
 
 
 def _node_notes(observed: ObservedCuts) -> list[str]:

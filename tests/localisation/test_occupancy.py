@@ -7,6 +7,7 @@ from prunebot.localisation.occupancy import (
     EmptySpace,
     Envelope,
     EnvelopeSettings,
+    LookedAt,
     OccupancyLimitError,
     OccupancySettings,
     VoxelState,
@@ -146,6 +147,27 @@ def test_cubes_are_seen_free_in_front_of_the_wall_not_across_a_rod_or_beyond_the
     both = EmptySpace([(depth, camera), beside], SETTINGS).cubes_seen_free(centres, 0.05)
     assert both.tolist() == [True, False, False, True, False, True]
     assert not EmptySpace([]).cubes_seen_free(centres, 0.05).any()
+
+
+def test_points_are_looked_at_in_front_of_and_on_the_wall_not_behind_it_or_beside_the_image() -> (
+    None
+):
+    camera = _camera()
+    depth = _plane_depth(camera)
+    depth[: camera.height // 2, : camera.width // 2] = np.nan  # a hole: upper left, from the camera
+    points = np.array(
+        [
+            [0.8, 0.0, -0.1],  # in front of the wall: the rays went through it
+            [PLANE_X_M + 0.004, 0.0, -0.1],  # on the wall, within its radius
+            [PLANE_X_M + 0.05, 0.0, -0.1],  # behind the wall, beyond the margin
+            [0.8, 1.0, 0.0],  # beside the image
+            [0.8, 0.1, 0.1],  # in front of the hole
+            [-0.5, 0.0, 0.0],  # behind the camera
+        ]
+    )
+    looked = LookedAt([(depth, camera)], margin_m=0.01).points_looked_at(points, 0.005)
+    assert looked.tolist() == [True, True, False, False, False, False]
+    assert not LookedAt([], margin_m=0.01).points_looked_at(points, 0.005).any()
 
 
 def test_the_voxel_count_is_bounded_with_a_typed_error() -> None:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from prunebot.camera import CameraModel, look_at
-from prunebot.localisation.occupancy import EmptySpace
+from prunebot.localisation.occupancy import EmptySpace, LookedAt
 from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine
 from prunebot.localisation.view_fusion import (
     ViewCanes,
@@ -157,6 +157,29 @@ def test_a_view_s_guess_through_space_an_image_saw_empty_is_dropped() -> None:
         capture, [ViewCanes("pan", [seen])], SETTINGS, empty_space=EmptySpace([(wall, camera)])
     )
     assert kept.added == {"pan": ["pan/3.0"]}
+
+
+def test_another_stations_view_adds_only_where_this_stations_images_did_not_look() -> None:
+    # This station's capture at the origin looks along +x at a wall 1 m away (|y| <= 0.58 m).
+    T = look_at(eye=np.zeros(3), target=np.array([1.0, 0.0, 0.0]), up=np.array([0.0, 0.0, 1.0]))
+    camera = CameraModel.from_fov(
+        width=160, height=120, hfov_deg=60.0, vfov_deg=45.0, T_base_camera=T
+    )
+    wall = np.full((camera.height, camera.width), 1.0)
+    capture = _capture(_cane("4", [0.9, 0.0, -0.2], [0.9, 0.0, 0.2]))
+    # An earlier station saw the same cane 3 cm off (oblique and further away) and, beside the
+    # image, a cane this station cannot see.
+    offset = _cane("4", [0.93, 0.0, -0.2], [0.93, 0.0, 0.2])
+    beside = _cane("7", [0.9, 0.8, -0.2], [0.9, 0.8, 0.2])
+    looked = LookedAt([(wall, camera)], margin_m=SETTINGS.tolerance_m)
+    view = ViewCanes("station 0/capture", [offset, beside], from_elsewhere=True)
+    fused = fuse_descriptions(capture, [view], SETTINGS, looked_at=looked)
+    assert fused.added == {"station 0/capture": ["station 0/capture/7.0"]}
+    # This station's own view is not held back so: it adds the offset line beside the capture's.
+    own = fuse_descriptions(
+        capture, [ViewCanes("left", [offset, beside])], SETTINGS, looked_at=looked
+    )
+    assert own.added == {"left": ["left/4.0", "left/7.0"]}
 
 
 def test_a_view_that_saw_two_canes_side_by_side_keeps_the_one_the_capture_missed() -> None:

@@ -36,11 +36,11 @@ demo:
   # true cuts have another true cut within 31 mm (canes of one spur).
   same_cut_distance_m: 0.03
   obstacles: perceived                  # the planner's collision scene: perceived | scene
-  # Each station also joins the capture and scan views of the stations before it to its perceived
-  # obstacles, their camera poses carried by the base's move along the row (odometry). Off: on
-  # seeds 0-19 (both input rows) it cost 8 done cuts per row and removed no plan contact (likely:
-  # other stations' lines of a target cane, more than 15 mm off, are obstacles at its cut).
-  earlier_views: false
+  # Each station also perceives the capture and scan views of the station before it, their camera
+  # poses carried by the base's move along the row (odometry): their canes join the obstacles
+  # only where this station's own images did not look (the arm reaches past its own view's edge
+  # into wood the last station saw), and their nodes and cuts join as a further view's do.
+  earlier_views: true
   # What the planner is fed: perceived (perception + localisation on each capture) or oracle
   # (the true cuts each station sees, with their true regions, against the true vine meshes:
   # the arm and the planner measured alone; `obstacles` is then not used).

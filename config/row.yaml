@@ -38,3 +38,9 @@ posts:
   width_m: 0.075         # square timber
   height_m: 1.8          # above the ground
   lateral_m: 0.0
+
+# The vines' trunks, surveyed once like the posts: each a vertical cylinder from the ground that
+# holds the trunk, its lean included, up to where it turns into the cordon arms. None here: the
+# simulator grows each vine's trunk from its seed, and the demo describes that trunk itself.
+# trunks:
+#   - {along_m: 0.0, lateral_m: 0.0, diameter_m: 0.12, height_m: 0.9}

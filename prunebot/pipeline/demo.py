@@ -119,10 +119,10 @@ class DemoOptions(Settings):
         inputs: what the planner is fed: `perceived` (perception and localisation on the
             capture) or `oracle` (the true cuts the station sees, with their true regions,
             against the true meshes: `prunebot.pipeline.oracle`).
-        earlier_views: each station also joins the capture and scan views of the stations
-            before it to its perceived obstacles (their poses carried by the base's move; off
-            by default: on seeds 0-19 it cost 8 of the done cuts in each input row and removed
-            no contact).
+        earlier_views: each station also perceives the capture and scan views of the station
+            before it (their poses carried by the base's move): their canes join its obstacles
+            where its own images did not look (`view_fusion`), their nodes and cuts as a
+            further view's do.
         dynamic: also execute under PyBullet position control.
         media: renders at each cut, joint plots, GIF.
 
@@ -137,7 +137,7 @@ class DemoOptions(Settings):
     same_cut_distance_m: float = Field(default=0.03, gt=0)
     obstacles: Literal["perceived", "scene"] = "perceived"
     inputs: DemoInputs = "perceived"
-    earlier_views: bool = False
+    earlier_views: bool = True
     dynamic: bool = False
     media: bool = True
 
@@ -439,7 +439,7 @@ def run_demo(
         if several:
             progress("stations", k, len(stations))
         folder = out / "stations" / str(k) if several else out
-        looked = seen if settings.options.earlier_views else []
+        looked = seen[-1:] if settings.options.earlier_views else []
         run = _run_station(
             k, offset, seed, robot, folder, settings, weights, progress, earlier, looked
         )
@@ -469,7 +469,7 @@ def _run_station(
 ) -> _StationRun:
     """One station: simulate, segment, plan (without the cuts planned before), validate.
 
-    `seen`: the views of the stations before, whose canes join this station's obstacles.
+    `seen`: the views of the station before (none for the first), perceived with this station's.
     """
     started = time.perf_counter()
     settings = dataclasses.replace(settings, sim=station_sim_settings(settings.sim, offset))

@@ -75,9 +75,13 @@ def test_a_view_from_another_base_pose_is_carried_into_this_base_frame(
     direct = _inputs(scene_with_views, views=(left,))
     boxes = [p.aabb_min for p in direct.obstacles.pieces if p.name.startswith("vine/left/")]
     moved_boxes = [p.aabb_min for p in same.obstacles.pieces if p.name.startswith("vine/here/")]
-    assert boxes and np.allclose(boxes, moved_boxes)
-    # Taken from a base 2 m along y: its canes lie 2 m off, clear of the capture's, so all of
-    # them are added, shifted by the base's move.
+    # Taken from this very base, it adds only what the capture did not look at: the wood the
+    # same view adds as this station's own, where that view adds it.
+    assert boxes and moved_boxes and len(moved_boxes) < len(boxes)
+    gaps = [np.linalg.norm(np.array(boxes) - box, axis=1).min() for box in moved_boxes]
+    assert max(gaps) < 0.02
+    # Taken from a base 2 m along y: its canes lie 2 m off, where the capture did not look, so
+    # all of them are added, shifted by the base's move.
     T = np.eye(4)
     T[1, 3] = 2.0
     far = _inputs(scene_with_views, views=(), moved_views=(MovedView("far", left, T),))

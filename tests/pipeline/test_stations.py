@@ -115,13 +115,16 @@ def test_two_stations_run_end_to_end(two_stations: DemoRun) -> None:
         np.testing.assert_allclose(rows[-1], q_capture, atol=1e-9)
 
 
-def test_each_station_perceives_its_own_views_unless_told_to_join_earlier_ones(
-    two_stations: DemoRun,
-) -> None:
+def test_the_second_station_joins_the_first_station_s_views(two_stations: DemoRun) -> None:
     plan = json.loads((two_stations.out / "stations" / "1" / "plan" / "plan.json").read_text())
     (note,) = [n for n in plan["notes"] if n.startswith("obstacles from")]
-    assert "station 0" not in note  # `earlier_views` is off by default
-    # With it on, station 1 gets station 0's views, carried by the base's move along the row.
+    views = sorted(
+        p.name for p in (two_stations.out / "stations" / "0" / "scene" / "views").iterdir()
+    )
+    assert f"from {2 * len(views) + 1} further views" in note  # `earlier_views` is on by default
+    assert "from station 0/capture" in note
+    assert all(f"from station 0/{name}" in note for name in views)
+    # Station 1 gets station 0's views, carried by the base's move along the row.
     views = _StationViews(
         0,
         (MovedView("capture", Path("s0/scene"), np.eye(4)),),
@@ -179,18 +182,16 @@ def test_two_station_counts_add_up(two_stations: DemoRun, single_view: DemoRun) 
         assert first == (single_view.out / name).read_bytes(), name
 
 
-def test_with_earlier_views_the_second_station_joins_the_first_station_s_views(
+def test_without_earlier_views_each_station_perceives_its_own_views_only(
     tmp_path: Path, two_stations: DemoRun
 ) -> None:
     data = yaml.safe_load(two_stations.config.read_text())
-    data["demo"]["earlier_views"] = True
+    data["demo"]["earlier_views"] = False
     config = tmp_path / "demo.yaml"
     config.write_text(yaml.safe_dump(data), encoding="utf-8")
     run = run_demo_cli(tmp_path / "demo", config, "--stations", "0,0.4")
     assert run.status == 0, run.printed
     plan = json.loads((run.out / "stations" / "1" / "plan" / "plan.json").read_text())
     (note,) = [n for n in plan["notes"] if n.startswith("obstacles from")]
-    views = sorted(p.name for p in (run.out / "stations" / "0" / "scene" / "views").iterdir())
-    assert f"from {2 * len(views) + 1} further views" in note
-    assert "from station 0/capture" in note
-    assert all(f"from station 0/{name}" in note for name in views)
+    views = sorted(p.name for p in (run.out / "stations" / "1" / "scene" / "views").iterdir())
+    assert "station 0" not in note and f"from {len(views)} further views" in note

@@ -130,13 +130,15 @@ def observe_cuts(
     node_fusion: NodeFusionSettings | None = None,
     centre_lines: PerceivedVineSettings | None = None,
     cuts_from_views: ViewCutSettings | None = None,
+    elsewhere: frozenset[str] = frozenset(),
 ) -> ObservedCuts:
     """Perceive the pruning points of `observation` and localise them in the base frame.
 
     Each of `views` (name, observation) is perceived as well; with `node_fusion` enabled (the
     default) the nodes they see that the capture missed join the capture's graph first, its
     canes traced with `centre_lines`. With `cuts_from_views` enabled (off by default) their cuts
-    on canes the capture did not see are localised too (`view_cuts`).
+    on canes the capture did not see are localised too (`view_cuts`), except those of the views
+    named in `elsewhere` (taken from other base poses).
     """
     started = time.perf_counter()
     perceived = perceive(observation.segmentation, perception, depth_m=observation.depth_m)
@@ -174,7 +176,7 @@ def observe_cuts(
         )
         seen = tuple(replace(view, vine=view.traced(centre_lines)) for view in seen)
         lines = [(line.points_base, line.radius_m) for line in traced.lines]
-        from_views = view_cuts(lines, seen, localisation, cuts_from_views)
+        from_views = view_cuts(lines, seen, localisation, cuts_from_views, elsewhere=elsewhere)
         times["view cuts"] = time.perf_counter() - begun
     return ObservedCuts(perceived, localised, times, seen, fused, from_views, traced)
 

@@ -26,6 +26,11 @@ could not have made:
 
 The uncertain ones are reported with the reason (`ViewCuts.uncertain`), not planned.
 
+A view taken from another base pose (the station before, `elsewhere`) makes no cut of its own:
+it saw the cane from further away and obliquely, and its count of a cane this station's images
+missed moved two of its cuts below the kept node on seeds 0-9 (degraded); it still corroborates
+and shows nodes inside the others' intervals.
+
 A kept cut is renamed `<view>/<its id>` and keeps no pixel (it is not in the capture image) nor
 ancestry (the view's cane ids name nothing in the capture's graph); its `cane_id` is the view's
 (`<view>/<cane id>`) until the obstacles are built, when `on_obstacle_canes` gives it the id of
@@ -140,15 +145,18 @@ def view_cuts(
     localisation: LocalisationSettings | None,
     settings: ViewCutSettings,
     centre_lines: PerceivedVineSettings | None = None,
+    elsewhere: frozenset[str] = frozenset(),
 ) -> ViewCuts:
     """The further views' cuts on wood the capture did not see (module docstring).
 
     The corroboration uses each view's traced canes (`ViewGraph.vine`, else traced here with
-    `centre_lines`).
+    `centre_lines`). The views named in `elsewhere` (taken from other base poses) make no cuts
+    of their own; they corroborate and show nodes as the others do.
     """
     if not settings.enabled:
         return ViewCuts()
-    found = _found_cuts(capture_lines, views, localisation, settings)
+    cutting = [view for view in views if view.name not in elsewhere]
+    found = _found_cuts(capture_lines, cutting, localisation, settings)
     if settings.min_views <= 1 or not found:
         return ViewCuts(tuple(dataclasses.replace(c, corroborated_by=c.seen_by) for c in found))
     traced = {view.name: _seen_lines(view, centre_lines) for view in views}

@@ -3,9 +3,9 @@
 Steps, each a library call of its stage: grow and render a vine (`prunebot.sim`), segment it
 (the simulator's degraded instances, or a Mask R-CNN weights file), perceive, localise and plan
 (`prunebot.pipeline.plan.run_plan` in scene mode, never reading the ground truth; the
-perceived obstacles get the trellis of the simulated row as a grower measures it once,
-`sim_row_description`), then validate the plan in PyBullet against the scene's ground truth
-(`prunebot.validation`) and follow every true cut through the stages
+perceived obstacles get the trellis of the simulated row and the vine's trunk as a grower
+measures them once, `sim_row_description`), then validate the plan in PyBullet against the
+scene's ground truth (`prunebot.validation`) and follow every true cut through the stages
 (`prunebot.pipeline.funnel`). With `inputs: oracle` the planner is fed the true cuts and the
 true meshes instead of what perception found (`prunebot.pipeline.oracle`): the arm and the
 planner measured alone. The caller resolves everything the demo runs with once: the `Robot`

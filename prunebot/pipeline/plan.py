@@ -551,6 +551,7 @@ def _perceived_inputs(
         node_fusion=fusion.nodes,
         centre_lines=request.settings.perceived_vine,
         cuts_from_views=fusion.cuts,
+        elsewhere=frozenset(moved.name for moved in request.moved_views),
     )
     description = None
     view_notes = _node_notes(observed)

@@ -126,6 +126,28 @@ def test_two_views_that_see_one_cut_give_it_once(scene: SimScene) -> None:
         if np.linalg.norm(c.target.p_base_cut - missed.p_base_cut) < 0.005
     ]
     assert [(c.target.id, c.seen_by) for c in near] == [(f"a/{missed.id}", ("a", "b"))]
+    # A view from another base pose makes no cut of its own, but corroborates the other's.
+    moved = observe_cuts(
+        blind,
+        views=[("a", capture), ("station 0/b", capture)],
+        cuts_from_views=_ON,
+        elsewhere=frozenset({"station 0/b"}),
+    )
+    near = [
+        c
+        for c in moved.view_cuts.kept
+        if np.linalg.norm(c.target.p_base_cut - missed.p_base_cut) < 0.005
+    ]
+    assert [(c.target.id, c.seen_by, c.corroborated_by) for c in near] == [
+        (f"a/{missed.id}", ("a",), ("a", "station 0/b"))
+    ]
+    alone = observe_cuts(
+        blind,
+        views=[("station 0/b", capture)],
+        cuts_from_views=_ON,
+        elsewhere=frozenset({"station 0/b"}),
+    )
+    assert alone.view_cuts == ViewCuts()
 
 
 def _cut_at(point: list[float], cane_id: str) -> ViewCut:

@@ -39,7 +39,8 @@ demo:
   # Each station also perceives the capture and scan views of the station before it, their camera
   # poses carried by the base's move along the row (odometry): their canes join the obstacles
   # only where this station's own images did not look (the arm reaches past its own view's edge
-  # into wood the last station saw), and their nodes and cuts join as a further view's do.
+  # into wood the last station saw); their nodes join the count and they corroborate the views'
+  # cuts, but make no cuts of their own (a far, oblique view's count moved two below the kept node).
   earlier_views: true
   # What the planner is fed: perceived (perception + localisation on each capture) or oracle
   # (the true cuts each station sees, with their true regions, against the true vine meshes:

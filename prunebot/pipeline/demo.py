@@ -121,8 +121,8 @@ class DemoOptions(Settings):
             against the true meshes: `prunebot.pipeline.oracle`).
         earlier_views: each station also perceives the capture and scan views of the station
             before it (their poses carried by the base's move): their canes join its obstacles
-            where its own images did not look (`view_fusion`), their nodes and cuts as a
-            further view's do.
+            where its own images did not look (`view_fusion`), their nodes join the count and
+            they corroborate the views' cuts, but make no cuts of their own (`view_cuts`).
         dynamic: also execute under PyBullet position control.
         media: renders at each cut, joint plots, GIF.
 

@@ -142,6 +142,11 @@ class PlanRequest:
     views: tuple[Path, ...] | None = None
     moved_views: tuple[MovedView, ...] = ()
 
+    @property
+    def elsewhere(self) -> frozenset[str]:
+        """The names of the views taken from other base poses (`moved_views`)."""
+        return frozenset(moved.name for moved in self.moved_views)
+
 
 @dataclass(frozen=True)
 class PlanInputs:
@@ -218,13 +223,12 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
             settings.perceived_vine,
         )
     seen = [(line.seen_points_base, line.radius_m) for line in vine.lines]
-    elsewhere = {moved.name for moved in source.request.moved_views}
-    images = [(source.observation.depth_m, source.observation.camera)] + [
-        (view.depth_m, view.camera) for view in source.observed.views
-    ]
+    elsewhere = source.request.elsewhere
+    views = source.observed.views
     own = [(source.observation.depth_m, source.observation.camera)] + [
-        (view.depth_m, view.camera) for view in source.observed.views if view.name not in elsewhere
+        (view.depth_m, view.camera) for view in views if view.name not in elsewhere
     ]
+    images = own + [(view.depth_m, view.camera) for view in views if view.name in elsewhere]
     fused = fuse_descriptions(
         vine.description(),
         _view_canes(source, elsewhere),
@@ -245,7 +249,7 @@ def _perceived_obstacles(source: ObstacleRequest) -> ObstacleScene:
     return ObstacleScene(obstacles, description, tuple(notes))
 
 
-def _view_canes(source: ObstacleRequest, elsewhere: set[str]) -> list[ViewCanes]:
+def _view_canes(source: ObstacleRequest, elsewhere: frozenset[str]) -> list[ViewCanes]:
     """The canes each further view perceives (its plant graph, then `perceive_vine`).
 
     The views named in `elsewhere` were taken from other base poses (`from_elsewhere`).
@@ -551,7 +555,7 @@ def _perceived_inputs(
         node_fusion=fusion.nodes,
         centre_lines=request.settings.perceived_vine,
         cuts_from_views=fusion.cuts,
-        elsewhere=frozenset(moved.name for moved in request.moved_views),
+        elsewhere=request.elsewhere,
     )
     description = None
     view_notes = _node_notes(observed)

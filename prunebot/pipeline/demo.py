@@ -123,11 +123,6 @@ class DemoOptions(Settings):
             before it (their poses carried by the base's move): their canes join its obstacles
             where its own images did not look (`view_fusion`), their nodes join the count and
             they corroborate the views' cuts, but make no cuts of their own (`view_cuts`).
-        later_views: the row is scanned first, every station in turn (arrival, capture, scan
-            views), and cut in a second pass, in which each station also perceives the views of
-            the station after it, as `earlier_views` those of the one before (the arm reaches
-            into wood that only the next station's views show). The second arrival's move there
-            and back counts in the scan time. Several stations and perceived inputs only.
         dynamic: also execute under PyBullet position control.
         media: renders at each cut, joint plots, GIF.
 
@@ -143,7 +138,6 @@ class DemoOptions(Settings):
     obstacles: Literal["perceived", "scene"] = "perceived"
     inputs: DemoInputs = "perceived"
     earlier_views: bool = True
-    later_views: bool = False
     dynamic: bool = False
     media: bool = True
 
@@ -414,23 +408,6 @@ class _StationViews:
 
 
 @dataclass(frozen=True)
-class ScannedStation:
-    """A station as scanned: its scene folder and what its capture is perceived from.
-
-    Attributes:
-        scene_dir: the capture and its scan views (views/<name>/, scan.json).
-        segmentation: the segmentation to perceive (None with the oracle inputs).
-        network_segmentation: the network's segmentation of the capture (None: the scene's
-            degraded instances are perceived).
-
-    """
-
-    scene_dir: Path
-    segmentation: Path | None
-    network_segmentation: Path | None = None
-
-
-@dataclass(frozen=True)
 class _StationRun:
     summary: StationSummary
     planned: list[_EarlierCut]
@@ -455,30 +432,16 @@ def run_demo(
     started = time.perf_counter()
     stations = settings.options.stations_m
     several = len(stations) > 1
-    folders = [out / "stations" / str(k) if several else out for k in range(len(stations))]
-    first_pass = several and settings.options.later_views and settings.options.inputs != "oracle"
-    scans = _scan_row(seed, robot, settings, folders, weights, progress) if first_pass else []
     earlier: list[_EarlierCut] = []
     runs: list[_StationRun] = []
     seen: list[_StationViews] = []
     for k, offset in enumerate(stations):
         if several:
             progress("stations", k, len(stations))
+        folder = out / "stations" / str(k) if several else out
         looked = seen[-1:] if settings.options.earlier_views else []
-        looked += [_station_views(k + 1, scan) for scan in scans[k + 1 : k + 2]]
-        scanned = scans[k] if scans else None
         run = _run_station(
-            k,
-            offset,
-            seed,
-            robot,
-            folders[k],
-            settings,
-            weights,
-            progress,
-            earlier,
-            looked,
-            scanned,
+            k, offset, seed, robot, folder, settings, weights, progress, earlier, looked
         )
         earlier += run.planned
         seen.append(run.views)
@@ -492,40 +455,6 @@ def run_demo(
     return summary
 
 
-def _scan_row(
-    seed: int,
-    robot: Robot,
-    settings: DemoSettings,
-    folders: list[Path],
-    weights: Path | None,
-    progress: ProgressCallback,
-) -> list[ScannedStation]:
-    """The first pass along the row (`later_views`): every station's capture and scan views."""
-    scans = []
-    for offset, folder in zip(settings.options.stations_m, folders, strict=True):
-        at_station = _at_station(settings, offset)
-        scans.append(
-            scan_station(seed, robot, at_station, folder, weights=weights, progress=progress)
-        )
-    return scans
-
-
-def _at_station(settings: DemoSettings, offset: float) -> DemoSettings:
-    """The demo's settings with the base `offset` [m] along the row (`station_sim_settings`)."""
-    return dataclasses.replace(settings, sim=station_sim_settings(settings.sim, offset))
-
-
-def _station_views(k: int, scanned: ScannedStation) -> _StationViews:
-    """Station k's capture and scan views, to be perceived from other stations."""
-    scene = SimScene.load(scanned.scene_dir)
-    T_base_row = scene.T_base_row
-    capture = MovedView(
-        "capture", scanned.scene_dir, T_base_row, segmentation=scanned.network_segmentation
-    )
-    scan = [MovedView(v.name, v.folder, T_base_row) for v in scene.views]
-    return _StationViews(k, (capture, *scan), T_base_row)
-
-
 def _run_station(
     k: int,
     offset: float,
@@ -537,22 +466,16 @@ def _run_station(
     progress: ProgressCallback,
     earlier: list[_EarlierCut],
     seen: list[_StationViews],
-    scanned: ScannedStation | None = None,
 ) -> _StationRun:
     """One station: simulate, segment, plan (without the cuts planned before), validate.
 
-    `seen`: the views of other stations perceived with this station's (the one before, and the
-    one after when the row was scanned first). `scanned`: this station's scan from that first
-    pass (None: it is simulated and segmented here).
+    `seen`: the views of the station before (none for the first), perceived with this station's.
     """
     started = time.perf_counter()
-    settings = _at_station(settings, offset)
+    settings = dataclasses.replace(settings, sim=station_sim_settings(settings.sim, offset))
     T_base_row = settings.sim.scene.T_base_row.matrix()
     exclude = _planned_earlier(earlier, T_base_row, settings.options.same_cut_distance_m)
     moved = tuple(view for station in seen for view in station.moved_to(T_base_row))
-    visits = 1 if scanned is None else 2
-    if scanned is None:
-        scanned = scan_station(seed, robot, settings, folder, weights=weights, progress=progress)
     scene_dir, planned = plan_station(
         seed,
         robot,
@@ -562,7 +485,6 @@ def _run_station(
         exclude=exclude,
         progress=progress,
         moved_views=moved,
-        scanned=scanned,
     )
     report = _validate(folder / "plan", scene_dir, settings, folder / "validation", progress)
     scan_reasons = _validate_scan(folder, scene_dir, settings)
@@ -593,24 +515,21 @@ def _run_station(
         errors=view.errors + scan_reasons,
         cuts=cuts,
         funnel=funnel,
-        **_scan_figures(scene_dir / SCAN_FILE, visits=visits),
+        **_scan_figures(scene_dir / SCAN_FILE),
     )
     done = [_EarlierCut(k, c.cut_id, np.array(c.p_row)) for c in cuts]
-    return _StationRun(station, done, truth, _station_views(k, scanned))
+    network = folder / "segmentation.json" if weights is not None else None
+    capture = MovedView("capture", scene_dir, T_base_row, segmentation=network)
+    scan = [MovedView(v.name, v.folder, T_base_row) for v in SimScene.load(scene_dir).views]
+    return _StationRun(station, done, truth, _StationViews(k, (capture, *scan), T_base_row))
 
 
-def _scan_figures(path: Path, *, visits: int = 1) -> dict[str, Any]:
-    """A station's scan figures from its scan.json (none: no scan).
-
-    `visits`: how often the arm comes to the station; each visit after the first adds the
-    arrival's move there and back (the travel configuration to the capture's).
-    """
+def _scan_figures(path: Path) -> dict[str, Any]:
+    """A station's scan figures from its scan.json (none: no scan)."""
     if not path.is_file():
         return {}
     scan = read_json(path, what="scan plan")
-    arrival = scan.get("arrival") or {}
-    again = 2.0 * float(arrival.get("move_s", 0.0)) * (visits - 1)
-    return {"scan_views": len(scan["views"]), "scan_time_s": float(scan["scan_time_s"]) + again}
+    return {"scan_views": len(scan["views"]), "scan_time_s": float(scan["scan_time_s"])}
 
 
 def plan_station(
@@ -623,27 +542,25 @@ def plan_station(
     exclude: Callable[[CutTarget], str | None] | None = None,
     progress: ProgressCallback = no_progress,
     moved_views: tuple[MovedView, ...] = (),
-    scanned: ScannedStation | None = None,
 ) -> tuple[Path, PlannedVine]:
     """Simulate the vine as seen from one station, segment it and plan it, as the demo does.
 
     `settings.sim` places the base (`station_sim_settings`). Writes `folder/scene` (the
     capture and its scan views), `folder/segmentation.json` (only with network `weights`; else
     the scene's degraded instances are perceived) and `folder/plan`; `exclude` leaves targets
-    out of the plan; `moved_views` (views of other stations) join its perceived obstacles;
-    `scanned`: the station as `scan_station` already wrote it (nothing simulated again).
+    out of the plan; `moved_views` (views of earlier stations) join its perceived obstacles.
     With the oracle inputs (`settings.options.inputs`) nothing is segmented: the true cuts are
     planned (`_plan_oracle`). Returns the scene folder and the plan.
     """
-    if scanned is None:
-        scanned = scan_station(seed, robot, settings, folder, weights=weights, progress=progress)
-    scene_dir = scanned.scene_dir
-    if scanned.segmentation is None:
+    folder.mkdir(parents=True, exist_ok=True)
+    scene_dir = _simulate(seed, robot, settings, folder, progress)
+    if settings.options.inputs == "oracle":
         plan = _plan_oracle(scene_dir, robot, settings, folder / "plan", exclude, progress)
         return scene_dir, plan
+    segmentation = _segment(scene_dir, weights, folder)
     planned = _plan(
         scene_dir,
-        scanned.segmentation,
+        segmentation,
         robot,
         settings,
         folder / "plan",
@@ -652,28 +569,6 @@ def plan_station(
         moved_views=moved_views,
     )
     return scene_dir, planned
-
-
-def scan_station(
-    seed: int,
-    robot: Robot,
-    settings: DemoSettings,
-    folder: Path,
-    *,
-    weights: Path | None = None,
-    progress: ProgressCallback = no_progress,
-) -> ScannedStation:
-    """Simulate one station's capture and scan views into `folder/scene`, and segment them.
-
-    With the oracle inputs nothing is segmented (`ScannedStation.segmentation` None).
-    """
-    folder.mkdir(parents=True, exist_ok=True)
-    scene_dir = _simulate(seed, robot, settings, folder, progress)
-    if settings.options.inputs == "oracle":
-        return ScannedStation(scene_dir, None)
-    segmentation = _segment(scene_dir, weights, folder)
-    network = segmentation if weights is not None else None
-    return ScannedStation(scene_dir, segmentation, network)
 
 
 def _to_row(T_base_row: np.ndarray, p_base: np.ndarray) -> np.ndarray:

@@ -195,36 +195,3 @@ def test_without_earlier_views_each_station_perceives_its_own_views_only(
     (note,) = [n for n in plan["notes"] if n.startswith("obstacles from")]
     views = sorted(p.name for p in (run.out / "stations" / "1" / "scene" / "views").iterdir())
     assert "station 0" not in note and f"from {len(views)} further views" in note
-
-
-def test_with_later_views_the_row_is_scanned_first_and_each_station_sees_the_next(
-    tmp_path: Path, two_stations: DemoRun
-) -> None:
-    data = yaml.safe_load(two_stations.config.read_text())
-    data["demo"]["later_views"] = True
-    config = tmp_path / "demo.yaml"
-    config.write_text(yaml.safe_dump(data), encoding="utf-8")
-    run = run_demo_cli(tmp_path / "demo", config, "--stations", "0,0.4")
-    assert run.status == 0, run.printed
-    notes = []
-    for k in (0, 1):
-        plan = json.loads((run.out / "stations" / str(k) / "plan" / "plan.json").read_text())
-        (note,) = [n for n in plan["notes"] if n.startswith("obstacles from")]
-        notes.append(note)
-    views = sorted(p.name for p in (run.out / "stations" / "1" / "scene" / "views").iterdir())
-    # Station 0 perceives station 1's views (scanned first), station 1 those of station 0.
-    assert f"from {2 * len(views) + 1} further views" in notes[0]
-    assert "from station 1/capture" in notes[0] and "station 0" not in notes[0]
-    assert "from station 0/capture" in notes[1] and "station 1/" not in notes[1]
-    # The same scenes as without the first pass: only the order of the work changed.
-    for k in (0, 1):
-        for name in ("scene/ground_truth.json", "scene/rgb.png", "scene/scan.json"):
-            ours = (run.out / "stations" / str(k) / name).read_bytes()
-            assert ours == (two_stations.out / "stations" / str(k) / name).read_bytes(), (k, name)
-    # The arm comes to each station twice: the second arrival's move counts in the scan time.
-    summary = json.loads((run.out / "demo.json").read_text())
-    before = json.loads((two_stations.out / "demo.json").read_text())
-    for k, (ours, theirs) in enumerate(zip(summary["stations"], before["stations"], strict=True)):
-        scan = json.loads((run.out / "stations" / str(k) / "scene" / "scan.json").read_text())
-        again = 2.0 * scan["arrival"]["move_s"] if scan["arrival"] else 0.0
-        assert ours["scan_time_s"] == pytest.approx(theirs["scan_time_s"] + again), k

@@ -51,7 +51,7 @@ from prunebot.formats.targets import CutTarget
 from prunebot.geometry import arc_length_at, distance_to_polyline
 from prunebot.localisation.localise import LocalisationSettings, localise
 from prunebot.localisation.node_fusion import ViewGraph, view_node_centres
-from prunebot.localisation.perceived_vine import PerceivedVineSettings
+from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine, PerceivedVineSettings
 from prunebot.settings import Settings
 
 _STRETCH_STEP_M = 0.005
@@ -94,6 +94,12 @@ class ViewCutSettings(Settings):
         0.005,
         ge=0.0,
         description="[m] such a node this far inside the valid interval makes the cut uncertain",
+    )
+    missed_node_m: float = Field(
+        0.02,
+        gt=0.0,
+        description="[m] along the cane: another view's node below the kept node this far from "
+        "every node the cut's own view saw there is a node that view missed",
     )
 
 
@@ -159,7 +165,8 @@ def view_cuts(
     found = _found_cuts(capture_lines, cutting, localisation, settings)
     if settings.min_views <= 1 or not found:
         return ViewCuts(tuple(dataclasses.replace(c, corroborated_by=c.seen_by) for c in found))
-    traced = {view.name: _seen_lines(view, centre_lines) for view in views}
+    vines = {view.name: view.traced(centre_lines) for view in views}
+    traced = {name: _seen_lines(vine) for name, vine in vines.items()}
     depth = (centre_lines or PerceivedVineSettings()).depth
     nodes = {view.name: view_node_centres(view, depth) for view in views}
     kept, uncertain = [], []
@@ -170,7 +177,9 @@ def view_cuts(
             if name not in cut.seen_by and _corroborates(cut.target, lines, settings)
         ]
         cut = dataclasses.replace(cut, corroborated_by=(*cut.seen_by, *others))
-        reason = _uncertainty(cut, nodes, settings)
+        reason = _uncertainty(cut, nodes, settings) or _missed_node(
+            cut, _own_line(cut, vines[cut.view]), nodes, settings
+        )
         if reason is None:
             kept.append(cut)
         else:
@@ -201,6 +210,52 @@ def _uncertainty(
                 return (
                     f"uncertain: a node seen from {name} lies inside its valid interval "
                     f"({1000 * (arc - lo):.0f} mm above its start)"
+                )
+    return None
+
+
+def _own_line(cut: ViewCut, vine: PerceivedVine) -> CentreLine | None:
+    """The traced centre line of the cane the cut's own view counted it on (None: not traced)."""
+    cane_id = cut.target.cane_id.split("/", 1)[-1]
+    return next((line for line in vine.lines if str(line.item_id) == cane_id), None)
+
+
+def _missed_node(
+    cut: ViewCut,
+    line: CentreLine | None,
+    nodes: dict[str, list[np.ndarray]],
+    settings: ViewCutSettings,
+) -> str | None:
+    """Why the count below a view's cut missed a node another view sees, or None.
+
+    Another view's node on the cut's cane (within its radius plus `node_tolerance_m` of the own
+    view's centre line), below the kept node by `node_margin_m` or more and farther than
+    `missed_node_m` along the cane from every node the own view saw on it, was not counted: the
+    cut lies an internode too high or more.
+    """
+    if line is None or len(line.points_base) < 2:
+        return None
+    points = line.points_base
+    arcs = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    reach = line.radius_m + settings.node_tolerance_m
+
+    def arc_on_cane(p_base: np.ndarray) -> float | None:
+        arc, distance = arc_length_at(points, arcs, p_base)
+        return arc if distance <= reach and arc > 0.0 else None
+
+    kept_arc, _ = arc_length_at(points, arcs, cut.target.cut_region.centre_line_base[0])
+    own = [arc for p in nodes[cut.view] if (arc := arc_on_cane(p)) is not None]
+    for name, centres in nodes.items():
+        if name == cut.view:
+            continue
+        for p_base in centres:
+            arc = arc_on_cane(p_base)
+            if arc is None or arc > kept_arc - settings.node_margin_m:
+                continue
+            if all(abs(arc - a) > settings.missed_node_m for a in own):
+                return (
+                    f"uncertain: a node seen from {name} lies {1000 * (kept_arc - arc):.0f} mm "
+                    f"below its kept node, where {cut.view} saw none: a node it missed"
                 )
     return None
 
@@ -238,9 +293,9 @@ def _found_cuts(
     return kept
 
 
-def _seen_lines(view: ViewGraph, centre_lines: PerceivedVineSettings | None) -> list[CaneLine]:
-    """The view's traced centre lines, only the stretches its image saw (base frame)."""
-    lines = [(line.seen_points_base, line.radius_m) for line in view.traced(centre_lines).lines]
+def _seen_lines(vine: PerceivedVine) -> list[CaneLine]:
+    """A view's traced centre lines, only the stretches its image saw (base frame)."""
+    lines = [(line.seen_points_base, line.radius_m) for line in vine.lines]
     return [(points, radius) for points, radius in lines if len(points) >= 2]
 
 

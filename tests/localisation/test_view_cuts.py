@@ -11,10 +11,12 @@ from prunebot.formats.cut_region import CutRegion
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget
 from prunebot.localisation.observation import Observation, observe_cuts
+from prunebot.localisation.perceived_vine import CentreLine
 from prunebot.localisation.view_cuts import (
     ViewCut,
     ViewCuts,
     ViewCutSettings,
+    _missed_node,
     _uncertainty,
     on_obstacle_canes,
 )
@@ -200,3 +202,39 @@ def test_a_node_another_view_sees_inside_the_interval_makes_the_cut_uncertain() 
     assert _uncertainty(alone, {}, settings) == (
         "uncertain: only a saw the wood of its cut region (2 views needed)"
     )
+
+
+def _counted_cut() -> tuple[ViewCut, CentreLine]:
+    """View a's cut above its kept node 0.14 m up a straight vertical cane based at z = 0."""
+    region = CutRegion(
+        np.array([[0.5, 0.0, 0.14], [0.5, 0.0, 0.22]]), (0.01, 0.075), 0.04, np.full(2, 0.004)
+    )
+    target = CutTarget(
+        "a/pp1", pin.SE3(np.eye(3), region.point_at(0.04)), "a/3", cane_radius=0.004, region=region
+    )
+    line = CentreLine(
+        3, Category.CANE, np.array([[0.5, 0.0, 0.0], [0.5, 0.0, 0.3]]), 0.004, np.zeros((2, 2))
+    )
+    return ViewCut(target, "a", ("a", "b"), corroborated_by=("a", "b")), line
+
+
+def test_a_node_below_the_kept_node_its_view_did_not_see_makes_the_cut_uncertain() -> None:
+    cut, line = _counted_cut()
+    settings = ViewCutSettings(enabled=True)
+    counted = [np.array([0.5, 0.0, 0.03]), np.array([0.5, 0.0, 0.14])]  # view a's nodes 1 and 2
+    missed = [np.array([0.505, 0.0, 0.032]), np.array([0.5, 0.0, 0.085])]
+    assert _missed_node(cut, line, {"a": counted, "b": missed}, settings) == (
+        "uncertain: a node seen from b lies 55 mm below its kept node, where a saw none: "
+        "a node it missed"
+    )
+    # The nodes view a saw, seen again a little off; a node beside the cane; one above the kept
+    # node; the own view's nodes: nothing missed. Nor without the cane's traced line.
+    for others in (
+        [np.array([0.51, 0.0, 0.045]), np.array([0.5, 0.0, 0.137])],
+        [np.array([0.53, 0.0, 0.085])],
+        [np.array([0.5, 0.0, 0.2])],
+        [],
+    ):
+        assert _missed_node(cut, line, {"a": counted, "b": others}, settings) is None
+    assert _missed_node(cut, line, {"a": counted + missed}, settings) is None
+    assert _missed_node(cut, None, {"a": counted, "b": missed}, settings) is None

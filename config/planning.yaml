@@ -158,6 +158,8 @@ planning:
       corroborated_fraction: 0.8 # share of the cut's valid interval a view's lines must pass near
       node_tolerance_m: 0.012    # [m] beyond the radius: another view's node this near the region lies on it
       node_margin_m: 0.005       # [m] such a node this far inside the valid interval makes the cut uncertain
+      missed_node_m: 0.02        # [m] another view's node below the kept node this far along the cane from
+                                 #   every node the cut's own view saw there: a node it missed (uncertain)
   scan:                          # further eye-in-hand views at each station (prunebot/planning/scan_views.py)
     views:                       # camera moves in the capture image's plane [m], then turns [deg], in the order taken
       - {name: left, right_m: -0.15, up_m: 0.0}

@@ -22,7 +22,11 @@ could not have made:
   whose base lies elsewhere): a node another view sees (`view_node_centres`) within the cut
   region's radius plus `node_tolerance_m` of its centre line, `node_margin_m` or more inside
   its valid interval, says the interval holds a node, and the cut is uncertain (with
-  `min_views` > 1).
+  `min_views` > 1);
+- likewise below it: a node another view sees on the cut's cane (along its own view's traced
+  centre line, base first), below the kept node and farther than `missed_node_m` along the cane
+  from every node the own view saw there, is a node the own view's count missed: the cut would
+  land an internode too high (redundant on the demo's degraded views) and is uncertain.
 
 The uncertain ones are reported with the reason (`ViewCuts.uncertain`), not planned.
 

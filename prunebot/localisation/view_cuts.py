@@ -220,7 +220,7 @@ def _uncertainty(
 
 def _own_line(cut: ViewCut, vine: PerceivedVine) -> CentreLine | None:
     """The traced centre line of the cane the cut's own view counted it on (None: not traced)."""
-    cane_id = cut.target.cane_id.split("/", 1)[-1]
+    cane_id = cut.target.cane_id.removeprefix(f"{cut.view}/")
     return next((line for line in vine.lines if str(line.item_id) == cane_id), None)
 
 

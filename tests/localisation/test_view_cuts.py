@@ -11,12 +11,13 @@ from prunebot.formats.cut_region import CutRegion
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget
 from prunebot.localisation.observation import Observation, observe_cuts
-from prunebot.localisation.perceived_vine import CentreLine
+from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine
 from prunebot.localisation.view_cuts import (
     ViewCut,
     ViewCuts,
     ViewCutSettings,
     _missed_node,
+    _own_line,
     _uncertainty,
     on_obstacle_canes,
 )
@@ -238,3 +239,7 @@ def test_a_node_below_the_kept_node_its_view_did_not_see_makes_the_cut_uncertain
         assert _missed_node(cut, line, {"a": counted, "b": others}, settings) is None
     assert _missed_node(cut, line, {"a": counted + missed}, settings) is None
     assert _missed_node(cut, None, {"a": counted, "b": missed}, settings) is None
+    # The line is the own view's trace of the cane the cut is on (the cut's id `a/3`: cane 3).
+    other = dataclasses.replace(line, item_id=4)
+    assert _own_line(cut, PerceivedVine((other, line), {})) is line
+    assert _own_line(cut, PerceivedVine((other,), {})) is None

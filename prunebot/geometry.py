@@ -96,6 +96,12 @@ def wrap_angle(angle_rad: float, *, period_rad: float = 2.0 * math.pi) -> float:
     return float((angle_rad + period_rad / 2.0) % period_rad - period_rad / 2.0)
 
 
+def polyline_arc_lengths(line: np.ndarray) -> np.ndarray:
+    """Arc length of every vertex of the polyline `line` (K, d) from the first, shape (K,)."""
+    steps = np.linalg.norm(np.diff(np.asarray(line, dtype=float), axis=0), axis=1)
+    return np.concatenate(([0.0], np.cumsum(steps)))
+
+
 def distance_to_polyline(points: np.ndarray, line: np.ndarray) -> np.ndarray:
     """Distance [m] of each of `points` (N, 3) to the polyline `line` (M, 3; M = 1: a point)."""
     return nearest_on_polyline(points, line)[1]

@@ -13,6 +13,7 @@ from prunebot.geometry import (
     distance_to_polyline,
     matrix_from_quaternion,
     nearest_on_polyline,
+    polyline_arc_lengths,
     quaternion_xyzw,
     rotation_z,
     transform_points,
@@ -102,3 +103,9 @@ def test_a_pixel_is_carried_to_the_arc_length_of_the_nearest_point() -> None:
     assert arc_length_at(line, arcs, np.array([-3.0, 0.0]))[0] == pytest.approx(0.0)
     distances = [arc_length_at(line, arcs, np.array(q))[1] for q in ([5, 1], [11, 5], [-3, 0])]
     assert distances == pytest.approx([1.0, 1.0, 3.0])
+
+
+def test_polyline_arc_lengths_count_from_the_first_vertex() -> None:
+    line = np.array([[0.0, 0.0, 0.0], [0.0, 3.0, 4.0], [0.0, 3.0, 5.0]])
+    np.testing.assert_allclose(polyline_arc_lengths(line), [0.0, 5.0, 6.0])
+    np.testing.assert_allclose(polyline_arc_lengths(line[:1]), [0.0])

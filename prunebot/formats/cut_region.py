@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from prunebot.errors import TargetFileError
+from prunebot.geometry import polyline_arc_lengths
 
 TANGENT_HALF_WINDOW_M = 0.02
 """Half length [m] of the stretch of centre line the cane direction is fitted to (4 cm in all)."""
@@ -81,8 +82,7 @@ class CutRegion:
     @property
     def arc_lengths_m(self) -> np.ndarray:
         """Arc length [m] of every centre-line point from the first, shape (K,)."""
-        steps = np.linalg.norm(np.diff(self.centre_line_base, axis=0), axis=1)
-        return np.concatenate(([0.0], np.cumsum(steps)))
+        return polyline_arc_lengths(self.centre_line_base)
 
     @property
     def length_m(self) -> float:

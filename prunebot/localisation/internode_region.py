@@ -28,6 +28,7 @@ from pydantic import Field
 
 from prunebot.errors import TargetFileError
 from prunebot.formats.cut_region import CutRegion
+from prunebot.geometry import polyline_arc_lengths
 from prunebot.settings import Settings, SpacingM
 
 XY = tuple[float, float]
@@ -119,7 +120,7 @@ def internode_region(
     if isinstance(chain, str):
         return chain
     points = np.array([s.p_base for s in chain], dtype=float)
-    arcs = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    arcs = polyline_arc_lengths(points)
     s_nominal = float(arcs[chain.index(nominal)])
     length = float(arcs[-1])
     lo = settings.bud_clearance_m

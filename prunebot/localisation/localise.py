@@ -50,6 +50,7 @@ from prunebot.cut_frame import cut_pose
 from prunebot.errors import InvalidInputError
 from prunebot.formats.cut_region import CutRegion
 from prunebot.formats.targets import CutTarget
+from prunebot.geometry import polyline_arc_lengths
 from prunebot.localisation.depth_image import DepthImage, check_depth_fits
 from prunebot.localisation.internode_region import (
     CentreLineSample,
@@ -451,7 +452,7 @@ class _Localiser:
         Points within half a band of the span's ends or of the nominal point are left out (those
         are samples of their own).
         """
-        arcs = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(line, axis=0), axis=1))))
+        arcs = polyline_arc_lengths(line)
         half_band = 0.5 * float(np.median(np.diff(arcs)))
         lo, hi = span_px[0] + half_band, span_px[1] - half_band
         samples = []

@@ -52,7 +52,7 @@ import numpy as np
 from pydantic import Field
 
 from prunebot.formats.targets import CutTarget
-from prunebot.geometry import arc_length_at, distance_to_polyline
+from prunebot.geometry import arc_length_at, distance_to_polyline, polyline_arc_lengths
 from prunebot.localisation.localise import LocalisationSettings, localise
 from prunebot.localisation.node_fusion import ViewGraph, view_node_centres
 from prunebot.localisation.perceived_vine import CentreLine, PerceivedVine, PerceivedVineSettings
@@ -240,7 +240,7 @@ def _missed_node(
     if line is None or len(line.points_base) < 2:
         return None
     points = line.points_base
-    arcs = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    arcs = polyline_arc_lengths(points)
     reach = line.radius_m + settings.node_tolerance_m
 
     def arc_on_cane(p_base: np.ndarray) -> float | None:

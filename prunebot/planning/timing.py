@@ -34,6 +34,7 @@ import toppra.algorithm as toppra_algorithm
 import toppra.constraint as toppra_constraint
 
 from prunebot.errors import InvalidInputError, PlanningError
+from prunebot.geometry import polyline_arc_lengths
 from prunebot.robot.model import JointLimits
 
 toppra.setup_logging("WARNING")
@@ -307,7 +308,7 @@ def time_path(
     points, distance = _deduplicate(np.asarray(waypoints, dtype=float), tcp_distance)
     if len(points) < 2:
         raise InvalidInputError("a timed path needs two distinct waypoints")
-    s_way = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    s_way = polyline_arc_lengths(points)
     path = toppra.SplineInterpolator(s_way, points)
     velocity = np.column_stack((-limits.velocity, limits.velocity)) * margin
     acceleration = np.column_stack((-limits.acceleration, limits.acceleration)) * margin

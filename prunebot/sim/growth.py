@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from prunebot.errors import InvalidInputError
+from prunebot.geometry import polyline_arc_lengths
 from prunebot.sim.vine_model import (
     Cane,
     Cordon,
@@ -236,7 +237,7 @@ def _grow_cordon(
     points = np.concatenate((start, arm_points), axis=0)
     trunk_len = float(np.linalg.norm(np.diff(start, axis=0), axis=1).sum())
     spur_s_arm = _spur_positions(rng, settings.spurs, length)
-    s_all = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))))
+    s_all = polyline_arc_lengths(points)
     radii = _cordon_radii(
         rng, cs, s_all, radius=radius, trunk_len=trunk_len, trunk=arm == 0, length=length
     )
@@ -420,7 +421,7 @@ def _grow_cane_tube(
     kicks = rng.normal(0.0, settings.bend_rad_per_sqrt_m * math.sqrt(h), size=(steps, 3))
     points = _march(settings, habit, np.asarray(start, dtype=np.float64), d, kicks, h)
     centreline = np.asarray(points)
-    s_all = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(centreline, axis=0), axis=1))))
+    s_all = polyline_arc_lengths(centreline)
     taper = 1.0 - (1.0 - tip_fraction) * np.clip(s_all / planned, 0.0, 1.0) ** 0.8
     return Tube(centreline, radius * taper)
 

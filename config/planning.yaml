@@ -42,12 +42,12 @@ planning:
     floor_z_m: null              # [m] floor height in the base frame (null: a scene folder's ground, else none)
   transit:
     check_step_deg: 1.0          # [deg] dense check step of the largest joint motion
-    rrt_time_budget_s: 1.0       # [s] RRTConnect
-    simplify_time_s: 0.2         # [s] path simplification
+    rrt_max_checks: 3000         # validity checks one RRTConnect run may spend (a count: the same on every machine)
+    simplify_max_checks: 400     # validity checks its path's simplification may spend
     rrt_range_rad: 0.0           # [rad] 0 = OMPL's default range
     retract_distance_m: 0.15     # [m] transit via backing off both ends along -z, before RRT
     rrt_attempts: 2              # RRTConnect runs before a transit fails (none found / collides)
-    random_seed: 1               # OMPL's global seed (first planner of a process)
+    random_seed: 1               # each RRTConnect run's seed is made from it, its ends and its attempt
     spline_waypoint_step_rad: 0.05 # [rad] RRT polyline resampled before toppra
   timing:
     controller_rate_hz: {ur5_shear: 125.0, panda_shear: 1000.0}

@@ -157,8 +157,8 @@ def _context(
     planner = TransitPlanner(
         checker,
         check_step=float(np.radians(t.check_step_deg)),
-        time_budget=t.rrt_time_budget_s,
-        simplify_time=t.simplify_time_s,
+        max_checks=t.rrt_max_checks,
+        simplify_max_checks=t.simplify_max_checks,
         planner_range=t.rrt_range_rad,
         random_seed=t.random_seed,
         attempts=t.rrt_attempts,

@@ -162,8 +162,10 @@ class TransitSettings(Settings):
     """Joint-space transits between cuts."""
 
     renamed_keys: ClassVar[dict[str, str]] = {
-        "rrt_time_budget": "rrt_time_budget_s",
-        "simplify_time": "simplify_time_s",
+        "rrt_time_budget": "rrt_max_checks",
+        "rrt_time_budget_s": "rrt_max_checks",
+        "simplify_time": "simplify_max_checks",
+        "simplify_time_s": "simplify_max_checks",
         "rrt_range": "rrt_range_rad",
         "retract_distance": "retract_distance_m",
         "spline_waypoint_step": "spline_waypoint_step_rad",
@@ -174,8 +176,18 @@ class TransitSettings(Settings):
         le=90,
         description="Collision check every this much of the largest joint [deg] (0.01-90).",
     )
-    rrt_time_budget_s: TimeBudgetS = Field(default=1.0, description="RRTConnect time [s].")
-    simplify_time_s: TimeBudgetS = Field(default=0.2, description="Path simplification time [s].")
+    rrt_max_checks: int = Field(
+        default=3000,
+        ge=1,
+        le=10_000_000,
+        description="Validity checks one RRTConnect run may spend (a count, not seconds).",
+    )
+    simplify_max_checks: int = Field(
+        default=400,
+        ge=0,
+        le=10_000_000,
+        description="Validity checks the simplification of an RRT path may spend.",
+    )
     rrt_range_rad: float = Field(
         default=0.0, ge=0, le=2 * math.pi, description="RRT step [rad]; 0 = OMPL's default."
     )
@@ -187,7 +199,9 @@ class TransitSettings(Settings):
         ge=1,
         description="RRTConnect runs before a transit fails (not found / collides).",
     )
-    random_seed: int = Field(default=1, ge=1, description="OMPL seed (set once per process).")
+    random_seed: int = Field(
+        default=1, ge=1, description="Seed each RRTConnect run's own seed is made from."
+    )
     spline_waypoint_step_rad: StepRad = Field(
         default=0.05,
         description="RRT polyline resampled every this many rad before timing (>= 0.01 deg).",

@@ -22,8 +22,8 @@ OUT_OF_RANGE = [
     (["transit", "check_step_deg"], 1e-9, "greater than or equal to 0.01"),
     (["transit", "check_step_deg"], 120.0, "less than or equal to 90"),
     (["transit", "spline_waypoint_step_rad"], 1e-9, "greater than or equal to 0.000174"),
-    (["transit", "rrt_time_budget_s"], 1e6, "less than or equal to 600"),
-    (["transit", "simplify_time_s"], 0.0, "greater than 0"),
+    (["transit", "rrt_max_checks"], 0, "greater than or equal to 1"),
+    (["transit", "simplify_max_checks"], -1, "greater than or equal to 0"),
     (["timing", "default_rate_hz"], 0.5, "greater than or equal to 1"),
     (["timing", "default_rate_hz"], 1e5, "less than or equal to 10000"),
     (["timing", "controller_rate_hz", "ur5_shear"], 0.0, "greater than or equal to 1"),
@@ -71,4 +71,13 @@ def test_the_search_time_budget_gave_way_to_a_sample_count(tmp_path):
         "version: 1\nplanning:\n  candidates:\n    search_time_budget_s: 0.1\n", encoding="utf-8"
     )
     with pytest.raises(ConfigError, match="search_time_budget_s was renamed max_samples_checked"):
+        load_settings(PlanningSettings, path)
+
+
+def test_the_rrt_time_budget_gave_way_to_a_check_count(tmp_path):
+    path = tmp_path / "planning.yaml"
+    path.write_text(
+        "version: 1\nplanning:\n  transit:\n    rrt_time_budget_s: 1.0\n", encoding="utf-8"
+    )
+    with pytest.raises(ConfigError, match="rrt_time_budget_s was renamed rrt_max_checks"):
         load_settings(PlanningSettings, path)

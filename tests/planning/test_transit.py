@@ -17,7 +17,7 @@ def _blocked_swing(
     wall = box_piece(mid, np.array([0.12, 0.12, 0.12]), name="block")
     checker = CollisionChecker(ur5, VineObstacles((wall,)))
     planner = TransitPlanner(
-        checker, check_step=np.radians(1.0), time_budget=5.0, simplify_time=0.2
+        checker, check_step=np.radians(1.0), max_checks=20_000, simplify_max_checks=400
     )
     return q_a, q_b, checker, planner
 
@@ -35,7 +35,7 @@ def test_colliding_straight_transit_is_replanned_collision_free(ur5: Robot) -> N
 
 def test_free_transit_is_straight(ur5: Robot) -> None:
     planner = TransitPlanner(
-        CollisionChecker(ur5), check_step=np.radians(1.0), time_budget=1.0, simplify_time=0.1
+        CollisionChecker(ur5), check_step=np.radians(1.0), max_checks=100, simplify_max_checks=10
     )
     path = planner.plan(ur5.q_home, ur5.q_home + 0.2)
     assert path.method == "straight" and len(path.waypoints) == 2
@@ -70,3 +70,31 @@ def test_an_exit_whose_way_out_collides_is_not_used(ur5: Robot) -> None:
     assert not any(np.allclose(w, through_block) for w in path.waypoints)
     dense = densify(path.waypoints, max_step=np.radians(0.25))
     assert not any(checker.in_collision(q) for q in dense)
+
+
+def test_an_rrt_transit_is_the_same_whatever_was_planned_before(ur5: Robot) -> None:
+    q_a, q_b, checker, planner = _blocked_swing(ur5)
+    first = planner.plan(q_a, q_b)
+    # Other runs draw from OMPL's random generators in between.
+    planner.plan(q_b, q_a)
+    planner.plan(q_a + np.array([0.0, -0.2, 0, 0, 0, 0]), q_b)
+    again = TransitPlanner(
+        checker, check_step=np.radians(1.0), max_checks=20_000, simplify_max_checks=400
+    ).plan(q_a, q_b)
+    assert first.method == again.method == "rrt"
+    assert np.array_equal(first.waypoints, again.waypoints)
+
+
+def test_an_rrt_run_stops_at_its_validity_check_budget(ur5: Robot) -> None:
+    q_a, q_b, checker, _ = _blocked_swing(ur5)
+    planner = TransitPlanner(
+        checker, check_step=np.radians(1.0), max_checks=5, simplify_max_checks=0, attempts=2
+    )
+    before = checker.checks
+    path = planner.plan(q_a, q_b)
+    assert not path.success
+    assert path.reason == "RRTConnect found no path in 5 validity checks"
+    # The straight segment's dense check, then two runs that stop near their 5 checks each (a
+    # motion OMPL has begun checking is finished first).
+    straight = len(densify(np.vstack((q_a, q_b)), max_step=np.radians(1.0)))
+    assert checker.checks - before < straight + 2 * 200

@@ -157,10 +157,10 @@ def test_a_precut_through_a_wire_is_refused_when_the_trellis_is_known(
     wire_only = CollisionChecker(ur5, wire)
     hits = [wire_only.contact(q) for q in blind.trajectory.q]
     assert any(h is not None and h.obstacle_label == "wire" for h in hits)
-    # RRTConnect works to a time budget: give the transits round the wire room on a busy machine.
+    # The way round the wire may need a long RRTConnect search: give it room.
     settings = PlanningSettings()
     roomy = settings.model_copy(
-        update={"transit": settings.transit.model_copy(update={"rrt_time_budget_s": 10.0})}
+        update={"transit": settings.transit.model_copy(update={"rrt_max_checks": 20_000})}
     )
     known = plan_cuts(targets, ur5, small_obstacles.merged(wire), roomy)
     assert known.gate.passed

@@ -138,6 +138,14 @@ planning:
       height_m: 2.0              # [m] from the ground up
       along_row_half_m: 1.0      # [m] along the row either side of the robot base
       margin_m: 0.15             # [m] no row frame: the perceived vine's bounding box grown by this
+  unexplained_surface:           # depth points no obstacle piece explains are obstacles (prunebot/planning/unexplained_surface.py)
+    enabled: true                #   (perceived obstacles: the capture, every further view and the arrival view)
+    stride_px: 4                 # [px] every 4th pixel on both axes
+    max_range_m: 1.5             # [m] farther depths are left out
+    explained_m: 0.02            # [m] a point this near a piece's surface (or bounding box) is that piece
+    cell_m: 0.01                 # [m] unexplained points are binned into cells this size ...
+    min_points: 3                #   ... and a cell with fewer is noise
+    block_m: 0.1                 # [m] cells grouped into octree pieces this size (released whole at the start)
   view_fusion:                   # scan views' canes join the perceived obstacles (prunebot/localisation/view_fusion.py)
     step_m: 0.005                # [m] their centre lines resampled this finely
     tolerance_m: 0.015           # [m] beyond the two radii: a sample this near a kept line is the same wood

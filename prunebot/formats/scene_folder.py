@@ -93,6 +93,13 @@ class SimScene:
         return self.folder / "instances.json"
 
     @property
+    def arrival(self) -> ViewFolder | None:
+        """arrival/: the view the arm took on its way to the capture, when the scene has one."""
+        folder = ViewFolder(self.folder / "arrival")
+        complete = all(p.is_file() for p in (folder.depth, folder.camera))
+        return folder if complete else None
+
+    @property
     def scene_json(self) -> Path:
         """scene.json."""
         return self.folder / "scene.json"

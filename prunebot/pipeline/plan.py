@@ -34,13 +34,14 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from prunebot.camera import check_transform
+from prunebot.camera import CameraModel, check_transform
 from prunebot.errors import InvalidInputError, NotFoundError
 from prunebot.formats.json_files import write_json
 from prunebot.formats.row_description import RowDescription, load_row_description
 from prunebot.formats.scene_folder import SimScene
 from prunebot.formats.targets import CutTarget, load_targets, save_targets
 from prunebot.formats.view_folder import ViewFolder
+from prunebot.localisation.depth_image import load_depth
 from prunebot.localisation.localise import Localisation
 from prunebot.localisation.observation import Observation, ObservedCuts, observe_cuts
 from prunebot.localisation.occupancy import EmptySpace, LookedAt, build_occupancy, vine_envelope
@@ -57,6 +58,8 @@ from prunebot.planning.occupancy_obstacles import occupancy_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
 from prunebot.planning.start_release import release_at_start
 from prunebot.planning.trellis_obstacles import TRELLIS_CROP_RADIUS_M, trellis_obstacles
+from prunebot.planning.unexplained_surface import PREFIX as UNEXPLAINED
+from prunebot.planning.unexplained_surface import unexplained_surface
 from prunebot.planning.vine_obstacles import (
     VineObstacles,
     floor_piece,
@@ -316,15 +319,18 @@ def _release_view_pieces_at_start(
     settings: PlanningSettings,
     q_start: np.ndarray,
 ) -> tuple[VineObstacles, list[str]]:
-    """`obstacles` without the further views' canes the start configuration already touches.
+    """`obstacles` without the further views' canes and unexplained blocks touched at the start.
 
     The arm stands there already (the capture configuration): it cannot keep out of them, and
-    the planner refuses a start in collision. Such a cane (`<view>/<id>.<k>`) is left out, and
-    the note names it; a touch of the capture's own canes is still refused by the planner.
+    the planner refuses a start in collision. Such a cane (`<view>/<id>.<k>`) or block
+    (`unexplained/<i>`) is left out, and the note names it; a touch of the capture's own canes
+    is still refused by the planner.
     """
     added = {c["id"] for c in description["vine"]["canes"] if "/" in str(c["id"])}
 
     def view_cane_of(piece_name: str) -> str | None:
+        if piece_name.startswith(f"{UNEXPLAINED}/"):
+            return piece_name
         return next((c for c in added if piece_name.startswith(f"vine/{c}/")), None)
 
     obstacles, released = release_at_start(
@@ -334,8 +340,8 @@ def _release_view_pieces_at_start(
         return obstacles, []
     names = ", ".join(released)
     return obstacles, [
-        f"the start configuration touches {names} (seen from a further view): left out of the "
-        "collision scene"
+        f"the start configuration touches {names} (seen from a further view, or seen and not "
+        "explained by the perceived vine): left out of the collision scene"
     ]
 
 
@@ -475,6 +481,34 @@ def _images_mode(request: PlanRequest, progress: ProgressCallback) -> PlanInputs
     return _perceived_inputs(request, progress, observation, None, files, robot, None, "perceived")
 
 
+def with_unexplained_surface(
+    obstacles: VineObstacles,
+    settings: PlanningSettings,
+    observation: Observation,
+    observed: ObservedCuts,
+    scene: SimScene | None,
+) -> tuple[VineObstacles, list[str]]:
+    """`obstacles` with the seen surface they do not explain (`unexplained_surface`), and a note.
+
+    The images: the capture, every further view (this station's and other stations', each in
+    this base frame) and a scene folder's arrival view.
+    """
+    images = [(observation.depth_m, observation.camera)]
+    images += [(view.depth_m, view.camera) for view in observed.views]
+    arrival = scene.arrival if scene is not None else None
+    if arrival is not None:
+        images.append((load_depth(arrival.depth), CameraModel.load_yaml(arrival.camera)))
+    added = unexplained_surface(images, obstacles, settings.unexplained_surface)
+    if not added.pieces:
+        return obstacles, []
+    cells = sum(len(piece.geometry.toBoxes()) for piece in added.pieces)
+    note = (
+        f"the seen surface no perceived piece explains: {_count(cells, 'cell')} in "
+        f"{_count(len(added.pieces), 'block')}, from {_count(len(images), 'depth image')}"
+    )
+    return obstacles.merged(added), [note]
+
+
 def with_floor(
     obstacles: VineObstacles, floor_z_m: float | None, scene: SimScene | None
 ) -> VineObstacles:
@@ -577,6 +611,14 @@ def _perceived_inputs(
         )
     obstacles, notes = with_trellis(obstacles, request, source, scene)
     obstacles = with_floor(obstacles, request.settings.collision.floor_z_m, scene)
+    if source == "perceived":
+        started = time.perf_counter()
+        obstacles, surface_notes = with_unexplained_surface(
+            obstacles, request.settings, observation, observed, scene
+        )
+        view_notes += surface_notes
+        times = {**observed.stage_times, "unexplained surface": time.perf_counter() - started}
+        observed = dataclasses.replace(observed, stage_times=times)
     if description is not None and q_start is not None:
         obstacles, released = _release_view_pieces_at_start(
             obstacles, description, robot, request.settings, q_start

@@ -14,6 +14,7 @@ from prunebot.localisation.view_fusion import ViewFusionSettings
 from prunebot.planning.ik import IKSettings
 from prunebot.planning.scan_views import ScanSettings
 from prunebot.planning.timing import Limits
+from prunebot.planning.unexplained_surface import UnexplainedSurfaceSettings
 from prunebot.robot.model import JointLimits
 from prunebot.settings import RateHz, Settings, SpacingM, StepDeg, StepRad, TimeBudgetS, Tolerance
 
@@ -287,5 +288,6 @@ class PlanningSettings(Settings):
     localisation: LocalisationSettings = LocalisationSettings()
     perceived_vine: PerceivedVineSettings = PerceivedVineSettings()
     occupancy: OccupancySettings = OccupancySettings()
+    unexplained_surface: UnexplainedSurfaceSettings = UnexplainedSurfaceSettings()
     view_fusion: ViewFusionSettings = ViewFusionSettings()
     scan: ScanSettings = ScanSettings()

@@ -17,6 +17,7 @@ from prunebot.perception.plant_graph import PlantGraph
 from prunebot.perception.pruning_points import find_pruning_points
 from prunebot.pipeline.plan import INPUT_MODES, MovedView, PlanInputs, PlanRequest
 from prunebot.planning.planning_settings import PlanningSettings
+from prunebot.planning.unexplained_surface import UnexplainedSurfaceSettings
 from prunebot.progress import no_progress
 from prunebot.robot.model import Robot
 from tests.sim.conftest import write_scene_with_views
@@ -122,8 +123,8 @@ def test_a_view_s_cane_the_start_configuration_touches_is_left_out_with_a_note(u
     assert not any(p.name.startswith("vine/up/9.0/") for p in kept.pieces)
     assert any(p.name.startswith("vine/4/") for p in kept.pieces)
     assert notes == [
-        "the start configuration touches up/9.0 (seen from a further view): left out of the "
-        "collision scene"
+        "the start configuration touches up/9.0 (seen from a further view, or seen and not "
+        "explained by the perceived vine): left out of the collision scene"
     ]
     # The capture's own cane there is not released: the planner refuses that start.
     own = {"version": 1, "vine": {"canes": [cane("9", tcp)]}}
@@ -213,3 +214,52 @@ def test_a_cane_the_capture_missed_is_cut_from_the_views(
     assert found not in [t.id for t in alone.targets]
     (note,) = [n for n in alone.notes if "left uncertain" in n]
     assert f"{found}: only {view} saw the wood of its cut region (2 views needed)" in note
+
+
+def _unexplained_cells(inputs: PlanInputs) -> int:
+    pieces = [p for p in inputs.obstacles.pieces if p.name.startswith("unexplained/")]
+    return sum(len(p.geometry.toBoxes()) for p in pieces)
+
+
+def test_a_cane_perception_lost_is_kept_clear_as_seen_surface(
+    scene_with_views: Path, tmp_path: Path
+) -> None:
+    # These 480 x 270 images sample the wood at every pixel as a 1280 x 720 one at every 4th.
+    settings = PlanningSettings(unexplained_surface=UnexplainedSurfaceSettings(stride_px=1))
+    scene = tmp_path / "scene"
+    shutil.copytree(scene_with_views, scene)
+    removed = 0
+    for instances in [scene / "instances.json", *scene.glob("views/*/instances.json")]:
+        data = json.loads(instances.read_text())
+        canes = [a for a in data["annotations"] if a["category_id"] == 2]
+        largest = max(canes, key=lambda a: a["area"])
+        data["annotations"] = [a for a in data["annotations"] if a is not largest]
+        instances.write_text(json.dumps(data))
+        removed += 1
+    assert removed == 3
+    whole = _inputs(scene_with_views, settings)
+    lost = _inputs(scene, settings)
+    # Its wood is still seen: the plan keeps clear of it though the model lost it.
+    assert _unexplained_cells(lost) > _unexplained_cells(whole) + 20
+    (note,) = [n for n in lost.notes if n.startswith("the seen surface no perceived piece")]
+    assert note.endswith("from 3 depth images")
+    off = settings.model_copy(
+        update={"unexplained_surface": UnexplainedSurfaceSettings(enabled=False)}
+    )
+    assert _unexplained_cells(_inputs(scene, off)) == 0
+
+
+def test_an_unexplained_block_the_start_touches_is_left_out_with_a_note(ur5: Robot) -> None:
+    from prunebot.pipeline.plan import _release_view_pieces_at_start
+    from prunebot.planning.vine_obstacles import VineObstacles, box_piece
+
+    q = ur5.q_home
+    tcp = np.asarray(ur5.tcp_pose(q).translation)
+    at_tool = box_piece(tcp, np.full(3, 0.02), name="unexplained/3")
+    away = box_piece(tcp + np.array([0.0, 0.0, 1.5]), np.full(3, 0.02), name="unexplained/4")
+    description: dict[str, object] = {"version": 1, "vine": {"canes": []}}
+    kept, notes = _release_view_pieces_at_start(
+        VineObstacles((at_tool, away)), description, ur5, PlanningSettings(), q
+    )
+    assert [p.name for p in kept.pieces] == ["unexplained/4"]
+    assert notes and notes[0].startswith("the start configuration touches unexplained/3 ")

@@ -95,3 +95,17 @@ def test_a_true_cut_number_that_is_not_finite_is_refused(
     (folder / "ground_truth.json").write_text(json.dumps(data))
     with pytest.raises(SceneFolderError, match=rf"cuts\[0\]: {field}: Input should be a finite"):
         load_ground_truth(folder)
+
+
+def test_the_arrival_view_is_found_only_when_its_depth_and_camera_are_there(
+    scene_dir: Path, tmp_path: Path
+) -> None:
+    folder = _copy(scene_dir, tmp_path)
+    assert SimScene.load(folder).arrival is None
+    arrival = folder / "arrival"
+    arrival.mkdir()
+    shutil.copy(folder / "camera.yaml", arrival / "camera.yaml")
+    assert SimScene.load(folder).arrival is None
+    shutil.copy(SimScene.load(folder).depth, arrival / SimScene.load(folder).depth.name)
+    found = SimScene.load(folder).arrival
+    assert found is not None and found.folder == arrival

@@ -40,6 +40,9 @@ from prunebot.settings import Settings
 PREFIX = "unexplained"
 """Name prefix of the pieces (`unexplained/0`, ...)."""
 
+_NEAREST_SAMPLES = 16
+"""Axis samples looked at per point: enough for a thick piece's beside a thin one's."""
+
 
 class UnexplainedSurfaceSettings(Settings):
     """The seen surface the model does not explain, as obstacles (`unexplained_surface`)."""
@@ -135,10 +138,19 @@ def _explained(points: np.ndarray, obstacles: VineObstacles, within_m: float) ->
             explained |= inside
     if samples:
         axis_points, axis_radii = np.vstack(samples), np.concatenate(radii)
-        # The nearest axis sample lies at most half the spacing farther than the axis itself: a
-        # point up to that much inside the limit may count as unexplained, never the reverse.
-        distance, nearest = cKDTree(axis_points).query(points, k=1)
-        explained |= distance - axis_radii[nearest] <= within_m
+        # The nearest samples by axis distance, up to the thickest piece's reach: a wire's
+        # sample may lie nearer a point than the cordon whose surface holds it. A sample lies
+        # at most half the spacing farther than its axis: a point up to that much inside the
+        # limit may count as unexplained, never the reverse.
+        reach = within_m + float(axis_radii.max())
+        count = min(_NEAREST_SAMPLES, len(axis_points))
+        distance, nearest = cKDTree(axis_points).query(
+            points, k=count, distance_upper_bound=reach + spacing_m
+        )
+        distance, nearest = distance.reshape(len(points), -1), nearest.reshape(len(points), -1)
+        found = np.isfinite(distance)
+        radius = np.where(found, axis_radii[np.minimum(nearest, len(axis_radii) - 1)], 0.0)
+        explained |= np.any(found & (distance - radius <= within_m), axis=1)
     return explained
 
 

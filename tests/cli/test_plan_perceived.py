@@ -106,6 +106,12 @@ def _pieces(printed: str) -> int:
     return int(found.group(1))
 
 
+def _unexplained_blocks(plan: dict[str, Any]) -> int:
+    notes = [n for n in plan["notes"] if n.startswith("the seen surface no perceived piece")]
+    found = re.search(r"in (\d+) blocks?,", notes[0]) if notes else None
+    return int(found.group(1)) if found else 0
+
+
 def test_the_trellis_joins_perceived_obstacles_unless_left_out(
     sim_scene: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -114,7 +120,10 @@ def test_the_trellis_joins_perceived_obstacles_unless_left_out(
     trellis = load_row_description()
     T_base_row = SimScene.load(sim_scene).T_base_row
     expected = len(trellis_obstacles(trellis, T_base_row).obstacles)
-    assert _pieces(printed) - _pieces(printed_blind) == expected > 0
+    # Without the row description the wires the camera saw are unexplained surface instead.
+    surface, surface_blind = _unexplained_blocks(known), _unexplained_blocks(blind)
+    assert surface_blind >= surface
+    assert (_pieces(printed) - surface) - (_pieces(printed_blind) - surface_blind) == expected > 0
     notes = known["notes"]
     assert any(f"({expected} pieces)" in n for n in notes)
     assert any("--no-trellis" in n for n in blind["notes"])

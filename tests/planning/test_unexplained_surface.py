@@ -93,3 +93,15 @@ def test_off_it_adds_nothing(ur5: Robot) -> None:
 def test_a_setting_out_of_range_is_refused(key: str, value: float) -> None:
     with pytest.raises(ValueError, match=key):
         UnexplainedSurfaceSettings.model_validate({key: value})
+
+
+def test_a_point_on_a_thick_piece_is_explained_though_a_thin_one_s_axis_is_nearer() -> None:
+    from prunebot.planning.unexplained_surface import _explained
+
+    along_y = np.array([[0.0, -0.2, 0.0], [0.0, 0.2, 0.0]])
+    cordon = cane_pieces(along_y, radius=0.05, cane_id="cordon", max_length=0.02)
+    wire = cane_pieces(along_y + [0.0, 0.0, 0.085], radius=0.001, cane_id="w", max_length=0.02)
+    # 5 mm off the cordon's surface; 30 mm from the wire's axis, 55 mm from the cordon's.
+    point = np.array([[0.0, 0.01, 0.055]])
+    assert _explained(point, VineObstacles(tuple(cordon + wire)), 0.02).tolist() == [True]
+    assert _explained(point, VineObstacles(tuple(wire)), 0.02).tolist() == [False]

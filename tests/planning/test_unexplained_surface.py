@@ -100,7 +100,8 @@ def test_a_point_on_a_thick_piece_is_explained_though_a_thin_one_s_axis_is_neare
 
     along_y = np.array([[0.0, -0.2, 0.0], [0.0, 0.2, 0.0]])
     cordon = cane_pieces(along_y, radius=0.05, cane_id="cordon", max_length=0.02)
-    wire = cane_pieces(along_y + [0.0, 0.0, 0.085], radius=0.001, cane_id="w", max_length=0.02)
+    above = along_y + np.array([0.0, 0.0, 0.085])
+    wire = cane_pieces(above, radius=0.001, cane_id="w", max_length=0.02)
     # 5 mm off the cordon's surface; 30 mm from the wire's axis, 55 mm from the cordon's.
     point = np.array([[0.0, 0.01, 0.055]])
     assert _explained(point, VineObstacles(tuple(cordon + wire)), 0.02).tolist() == [True]

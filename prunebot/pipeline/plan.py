@@ -487,26 +487,32 @@ def with_unexplained_surface(
     observation: Observation,
     observed: ObservedCuts,
     scene: SimScene | None,
-) -> tuple[VineObstacles, list[str]]:
-    """`obstacles` with the seen surface they do not explain (`unexplained_surface`), and a note.
+) -> tuple[VineObstacles, list[str], list[Path]]:
+    """`obstacles` with the seen surface they do not explain (`unexplained_surface`).
 
     The images: the capture, every further view (this station's and other stations', each in
-    this base frame) and a scene folder's arrival view.
+    this base frame) and a scene folder's arrival view. Also the note on what was added (none
+    when nothing was) and the files read for it (the arrival view's depth and camera).
     """
+    surface = settings.unexplained_surface
+    if not surface.enabled:
+        return obstacles, [], []
     images = [(observation.depth_m, observation.camera)]
     images += [(view.depth_m, view.camera) for view in observed.views]
     arrival = scene.arrival if scene is not None else None
+    read: list[Path] = []
     if arrival is not None:
         images.append((load_depth(arrival.depth), CameraModel.load_yaml(arrival.camera)))
-    added = unexplained_surface(images, obstacles, settings.unexplained_surface)
+        read = [arrival.depth, arrival.camera]
+    added = unexplained_surface(images, obstacles, surface)
     if not added.pieces:
-        return obstacles, []
+        return obstacles, [], read
     cells = sum(len(piece.geometry.toBoxes()) for piece in added.pieces)
     note = (
         f"the seen surface no perceived piece explains: {_count(cells, 'cell')} in "
         f"{_count(len(added.pieces), 'block')}, from {_count(len(images), 'depth image')}"
     )
-    return obstacles.merged(added), [note]
+    return obstacles.merged(added), [note], read
 
 
 def with_floor(
@@ -613,10 +619,11 @@ def _perceived_inputs(
     obstacles = with_floor(obstacles, request.settings.collision.floor_z_m, scene)
     if source == "perceived":
         started = time.perf_counter()
-        obstacles, surface_notes = with_unexplained_surface(
+        obstacles, surface_notes, read = with_unexplained_surface(
             obstacles, request.settings, observation, observed, scene
         )
         view_notes += surface_notes
+        files += read
         times = {**observed.stage_times, "unexplained surface": time.perf_counter() - started}
         observed = dataclasses.replace(observed, stage_times=times)
     if description is not None and q_start is not None:

@@ -237,12 +237,17 @@ def test_a_cane_perception_lost_is_kept_clear_as_seen_surface(
         instances.write_text(json.dumps(data))
         removed += 1
     assert removed == 3
+    # An arrival view (here the capture's own images) is read as well.
+    (scene / "arrival").mkdir()
+    for name in ("depth.npy", "camera.yaml"):
+        shutil.copy(scene / name, scene / "arrival" / name)
     whole = _inputs(scene_with_views, settings)
     lost = _inputs(scene, settings)
     # Its wood is still seen: the plan keeps clear of it though the model lost it.
     assert _unexplained_cells(lost) > _unexplained_cells(whole) + 20
     (note,) = [n for n in lost.notes if n.startswith("the seen surface no perceived piece")]
-    assert note.endswith("from 3 depth images")
+    assert note.endswith("from 4 depth images")
+    assert scene / "arrival" / "depth.npy" in lost.files
     off = settings.model_copy(
         update={"unexplained_surface": UnexplainedSurfaceSettings(enabled=False)}
     )

@@ -114,20 +114,44 @@ def depth_surface_obstacles(
 ) -> VineObstacles:
     """The surface one depth image saw, as one OcTree piece in the base frame (never exempt).
 
-    Every `stride_px`-th pixel on both axes with a depth up to `max_range_m` [m] is
-    back-projected; the cells of side `resolution_m` [m] holding those points are occupied.
-    Holes (NaN or 0) add nothing. What a move is checked against before the vine is perceived:
-    anything the camera saw, vine or not.
+    `depth_points` of the image; the cells of side `resolution_m` [m] holding them are
+    occupied. What a move is checked against before the vine is perceived: anything the
+    camera saw, vine or not.
+    """
+    points = depth_points(depth_m, camera, stride_px=stride_px, max_range_m=max_range_m)
+    if len(points) == 0:
+        return VineObstacles()
+    return VineObstacles((points_octree_piece(points, resolution_m, name=name),))
+
+
+def depth_points(
+    depth_m: np.ndarray, camera: CameraModel, *, stride_px: int, max_range_m: float
+) -> np.ndarray:
+    """The image's points [m] in the base frame, shape (N, 3).
+
+    Every `stride_px`-th pixel on both axes with a depth up to `max_range_m` [m]; holes (NaN
+    or 0) give no point.
     """
     sampled = np.asarray(depth_m, dtype=float)[::stride_px, ::stride_px]
     with np.errstate(invalid="ignore"):
         rows, cols = np.nonzero((sampled > 0.0) & (sampled <= max_range_m))
     if len(rows) == 0:
-        return VineObstacles()
+        return np.zeros((0, 3))
     xy = np.column_stack((cols * stride_px, rows * stride_px)).astype(float)
-    points = camera.back_project(xy, sampled[rows, cols])
-    tree = coal.makeOctree(np.ascontiguousarray(points, dtype=float), resolution_m)
-    piece = ObstaclePiece(
+    points: np.ndarray = camera.back_project(xy, sampled[rows, cols])
+    return points
+
+
+def points_octree_piece(
+    points_base: np.ndarray, resolution_m: float, *, name: str
+) -> ObstaclePiece:
+    """One OcTree piece (never exempt) whose cells of side `resolution_m` [m] hold the points.
+
+    `points_base`: at least one point [m] in the base frame, shape (N, 3).
+    """
+    points = np.ascontiguousarray(points_base, dtype=float)
+    tree = coal.makeOctree(points, resolution_m)
+    return ObstaclePiece(
         name=name,
         geometry=tree,
         T_base_piece=pin.SE3.Identity(),
@@ -135,4 +159,3 @@ def depth_surface_obstacles(
         aabb_max=points.max(axis=0) + resolution_m,
         exemptible=False,
     )
-    return VineObstacles((piece,))

@@ -29,12 +29,12 @@ from collections.abc import Sequence
 
 import coal
 import numpy as np
-import pinocchio as pin
 from pydantic import Field
 from scipy.spatial import cKDTree
 
 from prunebot.camera import CameraModel
-from prunebot.planning.vine_obstacles import ObstaclePiece, VineObstacles
+from prunebot.planning.occupancy_obstacles import depth_points, points_octree_piece
+from prunebot.planning.vine_obstacles import VineObstacles
 from prunebot.settings import Settings
 
 PREFIX = "unexplained"
@@ -75,7 +75,11 @@ def unexplained_points(
     settings: UnexplainedSurfaceSettings,
 ) -> np.ndarray:
     """The centres [m] of the cells of depth points no piece of `obstacles` explains, (N, 3)."""
-    points = _seen_points(images, settings)
+    stride, max_range = settings.stride_px, settings.max_range_m
+    seen = [
+        depth_points(d, camera, stride_px=stride, max_range_m=max_range) for d, camera in images
+    ]
+    points = np.vstack([np.zeros((0, 3)), *seen])
     if len(points) == 0:
         return points
     points = points[~_explained(points, obstacles, settings.explained_m)]
@@ -97,26 +101,10 @@ def unexplained_surface(
     _, block_of = np.unique(blocks, axis=0, return_inverse=True)
     block_of = block_of.reshape(-1)
     pieces = [
-        _octree_piece(centres[block_of == b], settings.cell_m, name=f"{PREFIX}/{b}")
+        points_octree_piece(centres[block_of == b], settings.cell_m, name=f"{PREFIX}/{b}")
         for b in range(int(block_of.max()) + 1)
     ]
     return VineObstacles(tuple(pieces))
-
-
-def _seen_points(
-    images: Sequence[tuple[np.ndarray, CameraModel]], settings: UnexplainedSurfaceSettings
-) -> np.ndarray:
-    """Every image's sampled pixels with a depth in range, back-projected to the base frame."""
-    stride = settings.stride_px
-    found = [np.zeros((0, 3))]
-    for depth_m, camera in images:
-        sampled = np.asarray(depth_m, dtype=float)[::stride, ::stride]
-        with np.errstate(invalid="ignore"):
-            rows, cols = np.nonzero((sampled > 0.0) & (sampled <= settings.max_range_m))
-        if len(rows):
-            xy = np.column_stack((cols * stride, rows * stride)).astype(float)
-            found.append(camera.back_project(xy, sampled[rows, cols]))
-    return np.vstack(found)
 
 
 def _explained(points: np.ndarray, obstacles: VineObstacles, within_m: float) -> np.ndarray:
@@ -163,16 +151,3 @@ def _dense_cells(points: np.ndarray, cell_m: float, min_points: int) -> np.ndarr
     )
     kept: np.ndarray = (cells[counts >= min_points] + 0.5) * cell_m
     return kept
-
-
-def _octree_piece(centres: np.ndarray, cell_m: float, *, name: str) -> ObstaclePiece:
-    """One OcTree piece of cells of side `cell_m` about `centres` (base frame), never exempt."""
-    tree = coal.makeOctree(np.ascontiguousarray(centres, dtype=float), cell_m)
-    return ObstaclePiece(
-        name=name,
-        geometry=tree,
-        T_base_piece=pin.SE3.Identity(),
-        aabb_min=centres.min(axis=0) - cell_m,
-        aabb_max=centres.max(axis=0) + cell_m,
-        exemptible=False,
-    )

@@ -65,19 +65,16 @@ def test_the_shipped_planning_values_lie_in_their_ranges():
     assert settings.timing.rate_for("panda_shear") == 1000.0
 
 
-def test_the_search_time_budget_gave_way_to_a_sample_count(tmp_path):
+@pytest.mark.parametrize(
+    "section, old, new",
+    [
+        ("candidates", "search_time_budget_s", "max_samples_checked"),
+        ("transit", "rrt_time_budget_s", "rrt_max_checks"),
+        ("transit", "simplify_time_s", "simplify_max_checks"),
+    ],
+)
+def test_a_time_budget_gave_way_to_a_count(tmp_path, section, old, new):
     path = tmp_path / "planning.yaml"
-    path.write_text(
-        "version: 1\nplanning:\n  candidates:\n    search_time_budget_s: 0.1\n", encoding="utf-8"
-    )
-    with pytest.raises(ConfigError, match="search_time_budget_s was renamed max_samples_checked"):
-        load_settings(PlanningSettings, path)
-
-
-def test_the_rrt_time_budget_gave_way_to_a_check_count(tmp_path):
-    path = tmp_path / "planning.yaml"
-    path.write_text(
-        "version: 1\nplanning:\n  transit:\n    rrt_time_budget_s: 1.0\n", encoding="utf-8"
-    )
-    with pytest.raises(ConfigError, match="rrt_time_budget_s was renamed rrt_max_checks"):
+    path.write_text(f"version: 1\nplanning:\n  {section}:\n    {old}: 0.1\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match=f"{old} was renamed {new}"):
         load_settings(PlanningSettings, path)

@@ -41,6 +41,9 @@ from prunebot.formats.view_folder import ViewFolder
 SCENE_SCHEMA = "prunebot.sim.scene/1"
 """The scene.json schema tag this reader understands (written by prunebot.sim.generate)."""
 
+ARRIVAL_FOLDER = "arrival"
+"""The folder of the view taken on the way to the capture (`prunebot.pipeline.station_scan`)."""
+
 
 @dataclass(frozen=True, eq=False)
 class SimScene:
@@ -95,7 +98,7 @@ class SimScene:
     @property
     def arrival(self) -> ViewFolder | None:
         """arrival/: the view the arm took on its way to the capture, when the scene has one."""
-        folder = ViewFolder(self.folder / "arrival")
+        folder = ViewFolder(self.folder / ARRIVAL_FOLDER)
         complete = all(p.is_file() for p in (folder.depth, folder.camera))
         return folder if complete else None
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from prunebot.formats.json_files import write_json
 from prunebot.formats.row_description import PostRow, RowDescription, RowExtent, Trunk, WireLine
+from prunebot.formats.scene_folder import ARRIVAL_FOLDER
 from prunebot.planning.collision_world import CollisionChecker
 from prunebot.planning.occupancy_obstacles import depth_surface_obstacles
 from prunebot.planning.planning_settings import PlanningSettings
@@ -108,7 +109,7 @@ def simulate_station(
     capture = dataclasses.replace(capture, world=None, views=scan_views)
     write_scene(capture, sim, scene_dir)
     if arrival_view is not None:
-        write_view(arrival_view, scene_dir / ARRIVAL_VIEW)
+        write_view(arrival_view, scene_dir / ARRIVAL_FOLDER)
     if eye_in_hand and (scanning or plan.arrival is not None):
         write_json(scene_dir / SCAN_FILE, plan.to_dict(), indent=2, end="\n")
     return capture, plan
